@@ -1,11 +1,12 @@
 """Fuzz of every reader of user files: malformed or extreme bytes are refused with a message, or accepted.
 
-Each reader gets a few hundred inputs (2,150 in all, derandomized, so CI runs the same ones every time):
+Each reader gets 150-200 inputs (850 in all, derandomized, so CI runs the same ones every time):
 a good file of its format with bytes flipped, cut, repeated or inserted, extreme numbers written into it,
 and (for ``.npz``) arrays of hostile shapes and dtypes behind hand-written ``.npy`` headers. The outcome
 must be a refusal by a ValueError with a message (SignalFileError, ConfigError, pydantic's
 ValidationError are ValueErrors) or acceptance with finite values of the planned shape; any other
-exception (TypeError, IndexError, MemoryError, zlib.error, RecursionError, …) fails the test.
+exception (TypeError, IndexError, MemoryError, zlib.error, RecursionError, …) fails the test. The same
+kinds of input, 2,150 of them, go through the commands themselves in tests/campaign/test_fuzz_commands.py.
 """
 
 from __future__ import annotations
@@ -147,7 +148,7 @@ def _hostile_npz(draw: st.DrawFn) -> bytes:
     return buf.getvalue()
 
 
-@settings(FUZZ, max_examples=500)
+@settings(FUZZ, max_examples=200)
 @given(data=st.one_of(_mutated(_good(".npz")), _hostile_npz()))
 def test_npz_measurements(data: bytes, work: Path) -> None:
     path = work / "m.npz"
@@ -173,7 +174,7 @@ def _mat_with_extremes(draw: st.DrawFn) -> bytes:
     return buf.getvalue()
 
 
-@settings(FUZZ, max_examples=400)
+@settings(FUZZ, max_examples=150)
 @given(data=st.one_of(_mutated(_good(".mat")), _mat_with_extremes()))
 def test_mat_measurements(data: bytes, work: Path) -> None:
     path = work / "m.mat"
@@ -189,7 +190,7 @@ def _csv_with_extremes(draw: st.DrawFn, good: bytes) -> bytes:
     return _text_with_extremes(draw, good.decode("utf-8")).encode("utf-8")
 
 
-@settings(FUZZ, max_examples=400)
+@settings(FUZZ, max_examples=150)
 @given(data=st.one_of(_mutated(_good(".csv")), _csv_with_extremes(_good(".csv"))))
 def test_csv_measurements(data: bytes, work: Path) -> None:
     path = work / "m.csv"
@@ -209,7 +210,7 @@ def _estimates_npz(draw: st.DrawFn) -> bytes:
     return buf.getvalue()
 
 
-@settings(FUZZ, max_examples=450)
+@settings(FUZZ, max_examples=200)
 @given(
     data=st.one_of(_mutated(_ESTIMATES), _csv_with_extremes(_ESTIMATES), _estimates_npz()),
     suffix=st.sampled_from([".csv", ".npz"]),
@@ -243,7 +244,7 @@ def _toml(draw: st.DrawFn) -> str:
     return "\n".join(lines) + "\n"
 
 
-@settings(FUZZ, max_examples=400)
+@settings(FUZZ, max_examples=150)
 @given(text=_toml())
 def test_toml_configurations(text: str) -> None:
     try:

@@ -217,7 +217,7 @@ def _size_mismatch(tmp_path: Path) -> Path:
 
 
 BAD_NPZ = [
-    (_huge, ["huge.npz", "'positions'", "claims shape (1125899906842624, 1)", "at most 268435456 bytes"]),
+    (_huge, ["huge.npz", "'positions'", "claims 1125899906842624 rows", "more than the 1000000 rows"]),
     (_damaged_deflate, ["deflate.npz", "cannot read the .npz archive", "zlib.error", "corrupted or truncated"]),
     (_renamed_npy, ["renamed.npz", "single .npy array", "numpy.savez"]),
     (_pickled, ["obj.npz", "'positions'", "Python objects", "never unpickles"]),
@@ -262,7 +262,7 @@ def test_append_in_a_subprocess_gives_one_line_and_no_traceback(fresh, tmp_path)
     assert proc.returncode == 2 and proc.stdout == "", proc.stderr
     lines = proc.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"gpff: error: {path}: "), proc.stderr
-    assert "claims shape" in lines[0]
+    assert "claims 1125899906842624 rows" in lines[0]
 
 
 def test_ingest_refuses_a_measurement_claiming_a_huge_shape(tmp_path, campaign_config, gpff, store_dump, user_error):
@@ -284,3 +284,50 @@ def test_ingest_refuses_a_measurement_claiming_a_huge_shape(tmp_path, campaign_c
     rc, _, err = gpff("campaign", "ingest", directory, path)
     user_error(rc, err, f"{rid}.measured.npz", "'error'", "claims shape (1125899906842624,)")
     assert store_dump(directory) == before
+
+
+def _npz_claiming(path: Path, rows: int) -> None:
+    """An .npz whose ``positions`` header claims (rows, 1) doubles, with no data behind it (a few hundred bytes)."""
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False, "shape": (rows, 1)})
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("positions.npy", header.getvalue())
+        z.writestr("estimates.npy", header.getvalue())
+
+
+def test_an_estimates_file_holds_at_most_the_stated_number_of_rows(tmp_path):
+    from gpff.campaign.estimates_io import MAX_ESTIMATE_ROWS, read_estimates
+    from gpff.signals_io import SignalFileError
+
+    assert MAX_ESTIMATE_ROWS >= 10**5
+    claim = tmp_path / "claim.npz"
+    _npz_claiming(claim, MAX_ESTIMATE_ROWS + 1)
+    with pytest.raises(
+        SignalFileError, match=f"claims {MAX_ESTIMATE_ROWS + 1} rows .* more than the {MAX_ESTIMATE_ROWS}"
+    ):
+        read_estimates(claim, 1, 2)
+    many = tmp_path / "many.csv"
+    many.write_text("0.01,0.157,1.5e-5\n" * (MAX_ESTIMATE_ROWS + 1))
+    with pytest.raises(SignalFileError, match=f"{MAX_ESTIMATE_ROWS + 1} rows, more than the {MAX_ESTIMATE_ROWS}"):
+        read_estimates(many, 1, 2)
+    # exactly the maximum is read, every row of it
+    rng = np.random.default_rng(5)
+    full = tmp_path / "full.npz"
+    np.savez(
+        full,
+        positions=rng.uniform(-0.2, 0.2, (MAX_ESTIMATE_ROWS, 1)),
+        estimates=rng.normal(size=(MAX_ESTIMATE_ROWS, 2)),
+    )
+    positions, estimates = read_estimates(full, 1, 2)
+    assert positions.shape == (MAX_ESTIMATE_ROWS, 1) and estimates.shape == (MAX_ESTIMATE_ROWS, 2)
+
+
+def test_append_refuses_a_file_above_the_row_limit_before_reading_it(fresh, tmp_path, gpff, user_error):
+    from gpff.campaign.estimates_io import MAX_ESTIMATE_ROWS
+
+    claim = tmp_path / "claim.npz"
+    _npz_claiming(claim, 2**50)
+    before = (fresh / "campaign.sqlite").read_bytes()
+    rc, _, err = gpff("campaign", "append", fresh, claim)
+    user_error(rc, err, f"more than the {MAX_ESTIMATE_ROWS} rows", "split the data")
+    assert (fresh / "campaign.sqlite").read_bytes() == before

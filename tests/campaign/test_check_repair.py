@@ -136,3 +136,38 @@ def test_unappend_refusals_change_nothing(finished, gpff, user_error, store_dump
     rc, _, err = gpff("campaign", "unappend", finished, "--file", tmp_path / "missing.csv")
     user_error(rc, err, "neither the SHA-256")
     assert store_dump(finished) == before
+
+
+def test_unappend_rows_takes_back_part_of_a_file(finished, tmp_path, gpff, user_error, store_dump):
+    mixed = tmp_path / "mixed.csv"
+    mixed.write_text("0.010,0.157,1.1e-5\n0.012,150.0,1e-2\n0.014,151.0,1e-2\n0.016,0.158,1.2e-5\n")
+    with Campaign.open(finished) as c:
+        x0, _ = c.training_data()
+    assert gpff("campaign", "append", finished, mixed)[0] == 0
+    before = store_dump(finished)
+    for rows, why in [("3-5", "outside"), ("0-2", "1 <= FIRST"), ("2-x", "FIRST-LAST"), ("3-2", "FIRST <= LAST")]:
+        rc, _, err = gpff("campaign", "unappend", finished, "--file", mixed, "--rows", rows)
+        user_error(rc, err, why)
+        assert store_dump(finished) == before
+    rc, out, err = gpff("campaign", "unappend", finished, "--file", mixed, "--rows", "2-3", "--reason", "unit")
+    assert rc == 0 and "took back 2 estimate(s) (rows 2-3)" in out, err
+    with Campaign.open(finished) as c:
+        x, y = c.training_data()
+    np.testing.assert_array_equal(x[: len(x0)], x0)
+    np.testing.assert_array_equal(x[len(x0) :, 0], [0.010, 0.016])  # rows 1 and 4 stay GP data
+    assert not np.any(y >= 150.0)
+    (w,) = store_dump(finished)["withdrawals"]
+    assert w[2] == f"file {file_checksum(mixed)} rows 2-3" and w[4] == 2 and w[5] == "unit"
+    # a row is taken back once; the rest of the file can follow, and then nothing is left
+    rc, _, err = gpff("campaign", "unappend", finished, "--file", mixed, "--rows", "3-4")
+    user_error(rc, err, "rows already taken back (3)")
+    rc, _, err = gpff("campaign", "unappend", finished, "--file", mixed, "--rows", "3")
+    user_error(rc, err, "were already taken back")
+    assert gpff("campaign", "unappend", finished, "--file", mixed, "--rows", "4")[0] == 0
+    assert gpff("campaign", "unappend", finished, "--file", mixed, "--rows", "1")[0] == 0
+    with Campaign.open(finished) as c:
+        np.testing.assert_array_equal(c.training_data()[0], x0)
+    rc, _, err = gpff("campaign", "unappend", finished, "--file", mixed)
+    user_error(rc, err, "already taken back")
+    rc, out, err = gpff("campaign", "check", finished)
+    assert rc == 0 and "healthy" in out, err

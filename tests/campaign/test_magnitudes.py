@@ -200,3 +200,14 @@ def test_whatever_append_accepts_status_and_report_process(rows, base, finished,
             assert rc == 0, f"{command} after appending {rows}: {err}"
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+@pytest.mark.parametrize("error", [1e-250, -3e-200])
+def test_ingest_refuses_a_trial_whose_update_the_gp_cannot_hold(real, error, gpff, store_dump, user_error):
+    answer = _answer(real, error)  # a nonzero error so small that θ = L e is below MIN_ABS_ESTIMATE
+    before = store_dump(real)
+    rc, _, err = gpff("campaign", "ingest", real, answer)
+    user_error(rc, err, "trial 1 at position", "outside what the Gaussian process can hold", "nothing was recorded")
+    assert store_dump(real) == before
+    answer.unlink()
+    assert gpff("campaign", "ingest", real, _answer(real, 1e-6))[0] == 0  # the same request, answered sensibly

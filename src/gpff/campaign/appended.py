@@ -7,7 +7,7 @@ them and a sequential design conditions on them. Files of
 estimates (read by :mod:`gpff.campaign.estimates_io`) are appended by
 :func:`append_file`, once: the same bytes again are refused, and so is a file
 holding a row (position and estimates) bit-identical to one already stored.
-:func:`unappend_file` takes a file's estimates back: they stay in the store,
+:func:`unappend_file` takes a file's estimates (or a range of its rows) back: they stay in the store,
 recorded as withdrawn in its history (when, why), and are no GP data from then
 on.
 """
@@ -102,7 +102,8 @@ def append_file(campaign: Campaign, path: str | Path, allow_repeats: bool = Fals
     earlier = campaign.store.appended_file(sha)
     if earlier is not None and _withdrawn_file(campaign, sha):
         raise CampaignError(
-            f"{path} was appended (as {earlier!r}) and taken back with 'gpff campaign unappend'; a file is "
+            f"{path} was appended (as {earlier!r}) and (some of) its estimates taken back with 'gpff campaign "
+            "unappend'; a file is "
             "appended once: save the estimates you mean to add in a new file"
         )
     if earlier is not None:
@@ -186,31 +187,11 @@ def _withdrawn_file(campaign: Campaign, sha256: str) -> bool:
     return any(w["file_sha256"] == sha256 for w in campaign.store.withdrawals())
 
 
-def unappend_file(campaign: Campaign, file: str | Path, reason: str = "") -> int:
-    """Take back the estimates appended from one file; returns their number.
-
-    Parameters
-    ----------
-    campaign
-        An open campaign.
-    file
-        The file's SHA-256 (64 hex digits, or a prefix of at least 8 that names
-        one appended file), or the path of the file itself (its checksum is
-        computed).
-    reason
-        Why, recorded in the store's history.
-
-    The estimates are not deleted: one transaction records the withdrawal
-    (time, file, number, reason) and its estimate rows; from then on status,
-    report and design no longer see them (and the kept status is computed
-    again, the store's state having changed).
-    """
-    from datetime import UTC, datetime
-
+def _appended_match(campaign: Campaign, file: str | Path) -> tuple[str, str, int, list[int]]:
+    """The appended file named by ``file`` (a SHA-256, a prefix of 8+ hex digits, or a path)."""
     from gpff.signals_io import file_checksum
 
-    store = campaign.store
-    files = store.appended_files()
+    files = campaign.store.appended_files()
     text = str(file).strip().lower()
     is_hex = len(text) >= 8 and all(c in "0123456789abcdef" for c in text)
     if is_hex and not Path(file).is_file():
@@ -230,14 +211,64 @@ def unappend_file(campaign: Campaign, file: str | Path, reason: str = "") -> int
         raise CampaignError(f"no file {what} was appended to this campaign; appended files: {known}")
     if len(matches) > 1:
         raise CampaignError(f"SHA-256 prefix {text} names {len(matches)} appended files; give more digits")
-    sha, name, n, ids = matches[0]
-    if _withdrawn_file(campaign, sha):
-        raise CampaignError(f"the estimates of {name} (SHA-256 {sha[:12]}…) were already taken back")
+    return matches[0]
+
+
+def _row_ids(name: str, ids: list[int], rows: tuple[int, int] | None) -> tuple[list[int], str]:
+    """The estimate ids of the file's rows ``rows`` (1-based, inclusive; None: all) and how to name them."""
+    if rows is None:
+        return ids, "all rows"
+    first, last = rows
+    if not 1 <= first <= last <= len(ids):
+        raise CampaignError(
+            f"--rows {first}-{last} is outside {name}, whose estimates are rows 1-{len(ids)}; "
+            "give FIRST-LAST with 1 <= FIRST <= LAST"
+        )
+    return ids[first - 1 : last], f"rows {first}-{last}"
+
+
+def unappend_file(
+    campaign: Campaign, file: str | Path, reason: str = "", *, rows: tuple[int, int] | None = None
+) -> int:
+    """Take back the estimates appended from one file, or some of its rows; returns their number.
+
+    Parameters
+    ----------
+    campaign
+        An open campaign.
+    file
+        The file's SHA-256 (64 hex digits, or a prefix of at least 8 that names
+        one appended file), or the path of the file itself (its checksum is
+        computed).
+    reason
+        Why, recorded in the store's history.
+    rows
+        ``(first, last)``: only the file's estimate rows first to last (1-based, inclusive, in
+        the order of the file, the numbering of append's messages); None: all of them.
+
+    The estimates are not deleted: one transaction records the withdrawal
+    (time, file, rows, number, reason) and its estimate rows; from then on status,
+    report and design no longer see them (and the kept status is computed
+    again, the store's state having changed). A row is taken back once: a range
+    overlapping rows already taken back is refused, naming them.
+    """
+    from datetime import UTC, datetime
+
+    store = campaign.store
+    sha, name, n, ids = _appended_match(campaign, file)
     if len(ids) != n:
         raise CampaignError(
             f"{store.path} is damaged: table appended_files records {n} estimate(s) of {name}, "
             f"table estimates holds {len(ids)}; see 'gpff campaign check'"
         )
+    chosen, which = _row_ids(name, ids, rows)
+    withdrawn, wanted = store.withdrawn_ids(), set(chosen)
+    again = [k + 1 for k, i in enumerate(ids) if i in withdrawn and i in wanted]
+    if again:
+        shown = ", ".join(map(str, again[:8])) + (" …" if len(again) > 8 else "")
+        what = "were already taken back" if len(again) == len(chosen) else f"include rows already taken back ({shown})"
+        raise CampaignError(f"the estimates of {name} (SHA-256 {sha[:12]}…), {which}, {what}; nothing changed")
     at = datetime.now(UTC).isoformat(timespec="seconds")
-    store.withdraw_estimates(ids, f"file {sha}", sha, reason or "taken back with gpff campaign unappend", at)
-    return n
+    label = f"file {sha}" + ("" if rows is None else f" rows {rows[0]}-{rows[1]}")
+    store.withdraw_estimates(chosen, label, sha, reason or "taken back with gpff campaign unappend", at)
+    return len(chosen)

@@ -183,12 +183,28 @@ def _cmd_append(args: argparse.Namespace) -> int:
     return 0
 
 
+def _row_range(text: str | None) -> tuple[int, int] | None:
+    """``--rows FIRST-LAST`` (or one row ``N``), 1-based and inclusive, as a pair; None if not given."""
+    if text is None:
+        return None
+    first, sep, last = text.strip().partition("-")
+    if not (first.isascii() and first.isdigit() and (not sep or (last.isascii() and last.isdigit()))):
+        raise CommandError(f"--rows must be FIRST-LAST or N (1-based row numbers of the file), got {text!r}")
+    pair = (int(first), int(last) if sep else int(first))
+    if not 1 <= pair[0] <= pair[1]:
+        raise CommandError(f"--rows {text}: need 1 <= FIRST <= LAST")
+    return pair
+
+
 def _cmd_unappend(args: argparse.Namespace) -> int:
+    rows = _row_range(args.rows)
     with _open(args.directory) as c:
-        n = c.unappend_file(args.file, reason=args.reason or "")
+        n = c.unappend_file(args.file, reason=args.reason or "", rows=rows)
         left = len(c.training_data()[0])
+    which = "" if rows is None else f" (rows {rows[0]}-{rows[1]})"
     print(
-        f"took back {n} estimate(s) appended from {args.file} (recorded in the store's history); the GPs now have {left} data"
+        f"took back {n} estimate(s){which} appended from {args.file} (recorded in the store's history); "
+        f"the GPs now have {left} data"
     )
     return 0
 
@@ -270,6 +286,9 @@ def add_campaign_parser(sub: Any) -> None:
         required=True,
         metavar="SHA256_OR_PATH",
         help="the appended file: its SHA-256 (or 8+ first hex digits) or its path",
+    )
+    p.add_argument(
+        "--rows", metavar="FIRST-LAST", help="only these estimate rows of the file (1-based, inclusive; default all)"
     )
     p.add_argument("--reason", help="why, recorded with the withdrawal")
     p.set_defaults(func=_guarded(_cmd_unappend))

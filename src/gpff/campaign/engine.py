@@ -343,11 +343,11 @@ class Campaign(_Trials):
 
         return append_file(self, path, allow_repeats)
 
-    def unappend_file(self, file: str | Path, reason: str = "") -> int:
-        """Take back the estimates of an appended file; see :func:`gpff.campaign.appended.unappend_file`."""
+    def unappend_file(self, file: str | Path, reason: str = "", rows: tuple[int, int] | None = None) -> int:
+        """Take back the estimates of an appended file (or some of its rows); see :func:`gpff.campaign.appended.unappend_file`."""
         from gpff.campaign.appended import unappend_file
 
-        return unappend_file(self, file, reason)
+        return unappend_file(self, file, reason, rows=rows)
 
     # -- summary ----------------------------------------------------------------------------------
     def status(self) -> dict[str, Any]:

@@ -3,6 +3,8 @@
 Two formats, read by the loaders and checks of the measurement files (:mod:`gpff.signals_io`:
 size limit, header checks before allocation, dtype judgement, strict CSV numbers):
 
+At most :data:`MAX_ESTIMATE_ROWS` estimates per file.
+
 - ``.npz`` with arrays ``positions`` (n, d) in m and ``estimates`` (n, nθ) in the
   parameters' units: integers or floats of at least 32 bits (no booleans, complex
   numbers, text, float16 or pickled objects);
@@ -24,13 +26,18 @@ from numpy.typing import NDArray
 
 from gpff.signals_io import SignalFileError, load_npz, read_csv_table, real_array
 
-__all__ = ["read_estimates"]
+__all__ = ["MAX_ESTIMATE_ROWS", "read_estimates"]
 
 Array = NDArray[np.float64]
 
+#: Most estimates (rows) one file may hold, judged from the ``.npy`` header or the CSV line count
+#: before any number is read: 10⁶ rows of a 2-D position and 5 parameters are 56 MB of doubles.
+#: Larger exports are split into several files (each appended once, in one transaction).
+MAX_ESTIMATE_ROWS = 1_000_000
+
 
 def _from_npz(path: Path) -> tuple[Array, Array]:
-    arrays = load_npz(path)
+    arrays = load_npz(path, max_rows=MAX_ESTIMATE_ROWS)
     missing = {"positions", "estimates"} - set(arrays)
     if missing:
         raise SignalFileError(
@@ -43,7 +50,7 @@ def _from_npz(path: Path) -> tuple[Array, Array]:
 
 def _from_csv(path: Path, dim: int, n_parameters: int) -> tuple[Array, Array]:
     try:
-        table = read_csv_table(path)
+        table = read_csv_table(path, max_rows=MAX_ESTIMATE_ROWS)
     except SignalFileError as exc:
         raise SignalFileError(path, f"cannot read estimates: {exc.problem}", exc.fix) from None
     layout = f"{dim} position + {n_parameters} estimate columns"

@@ -384,7 +384,13 @@ class Store(_RowReader, _History):
             except sqlite3.Error:
                 return False
             try:
-                return Store(db, self.path).keep_derived(name, tag, state, value)
+                kept = Store(db, self.path).keep_derived(name, tag, state, value)
+                # the reading connection stays open, so closing this one would leave the write in the -wal
+                # file: move it into the store file itself (a copy of campaign.sqlite alone is complete)
+                db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+                return kept
+            except sqlite3.Error:
+                return False
             finally:
                 db.close()
         text = json.dumps(value, allow_nan=True)

@@ -155,6 +155,7 @@ class _Trials:
         if e.shape != plan.reference.shape:
             raise CampaignError(f"measured error has {e.shape[0]} samples, the trial {plan.reference.shape[0]}")
         theta_after = self._theta_after(plan, e)
+        self._check_theta(plan, theta_after, float(np.max(np.abs(e))))
         rec = TrialRecord(
             plan.step,
             plan.trial,
@@ -174,6 +175,27 @@ class _Trials:
             if plan.trial + 1 == self.config.ilc.trials:
                 self.store.add_estimates(self._estimates(plan.step, plan.position, theta_after))
         return rec
+
+    def _check_theta(self, plan: TrialPlan, theta: Array, peak: float) -> None:
+        """Refuse a trial whose updated θ the GPs could not hold: beyond gpff.gp.MAX_ABS_ESTIMATE, or nonzero but tiny.
+
+        θ after the trial is stored, feeds the next trial and (for the data trials) becomes GP
+        data, which the GP squares: it must be zero or within [MIN_ABS_ESTIMATE, MAX_ABS_ESTIMATE].
+        """
+        from gpff.campaign.appended import MIN_ABS_ESTIMATE
+        from gpff.gp import MAX_ABS_ESTIMATE
+
+        mag = np.abs(theta)
+        bad = np.flatnonzero(~np.isfinite(theta) | (mag > MAX_ABS_ESTIMATE) | ((mag > 0) & (mag < MIN_ABS_ESTIMATE)))
+        if bad.size:
+            col = int(bad[0])
+            raise CampaignError(
+                f"trial {plan.trial + 1} at position {np.round(plan.position, 12).tolist()} m: its ILC update "
+                f"gives {self.basis.names[col]} = {theta[col]:.4g}, outside what the Gaussian process can hold "
+                f"(0 or |θ| in [{MIN_ABS_ESTIMATE:g}, {MAX_ABS_ESTIMATE:g}]); the measured error (peak "
+                f"{peak:.4g} m) is not in the declared unit, or the ILC diverged (reduce ilc.we or check the "
+                "model); nothing was recorded"
+            )
 
     def _theta_after(self, plan: TrialPlan, error: Array) -> Array:
         """The ILC update after a trial: model based, or data driven from this position's trials."""

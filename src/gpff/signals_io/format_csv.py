@@ -96,7 +96,9 @@ class CsvTable:
     header_line: int | None
 
 
-def read_csv_table(path: str | os.PathLike[str], *, max_bytes: int = MAX_FILE_BYTES) -> CsvTable:
+def read_csv_table(
+    path: str | os.PathLike[str], *, max_bytes: int = MAX_FILE_BYTES, max_rows: int | None = None
+) -> CsvTable:
     """A table of numbers: ``#`` comment lines, an optional header row, then rows of numbers.
 
     The first row is taken as a header row only when every one of its cells is a column
@@ -110,11 +112,13 @@ def read_csv_table(path: str | os.PathLike[str], *, max_bytes: int = MAX_FILE_BY
         The ``.csv`` file.
     max_bytes
         Largest file size, bytes (default :data:`~gpff.signals_io.MAX_FILE_BYTES`).
+    max_rows
+        Largest number of rows of numbers (counted before any is parsed); None: no such limit.
 
     Raises
     ------
     SignalFileError
-        Not UTF-8, too large, truncated (no final line break), rows of different lengths,
+        Not UTF-8, too large (or more than ``max_rows`` rows), truncated (no final line break), rows of different lengths,
         or a cell that is not a number (the message names line, row and column). An
         empty file, or one holding only a header row, gives a table with no rows.
     FileNotFoundError
@@ -135,6 +139,12 @@ def read_csv_table(path: str | os.PathLike[str], *, max_bytes: int = MAX_FILE_BY
         if names
         else f" (if line {first_line} is a header row: every cell of it must be a column name starting with a letter)"
     )
+    if max_rows is not None and len(body) > max_rows:
+        raise SignalFileError(
+            path,
+            f"{len(body)} rows, more than the {max_rows} a file of this kind may hold",
+            "split it into several files",
+        )
     width = len(names) if names else len(cells)
     values = _numbers(path, body, width, names, "the header row" if names else f"line {first_line}", hint, max_bytes)
     return CsvTable(names, values, tuple(n for n, _ in body), first_line if names else None)

@@ -55,7 +55,9 @@ def encode_npz(fields: Mapping[str, object]) -> bytes:
     return buf.getvalue()
 
 
-def load_npz(path: str | os.PathLike[str], *, max_bytes: int = MAX_FILE_BYTES) -> dict[str, np.ndarray]:
+def load_npz(
+    path: str | os.PathLike[str], *, max_bytes: int = MAX_FILE_BYTES, max_rows: int | None = None
+) -> dict[str, np.ndarray]:
     """The arrays of an ``.npz`` archive, by field name, each checked from its header before it is read.
 
     Parameters
@@ -65,6 +67,8 @@ def load_npz(path: str | os.PathLike[str], *, max_bytes: int = MAX_FILE_BYTES) -
     max_bytes
         Largest file size on disk and largest total array data the headers may claim, bytes
         (default :data:`~gpff.signals_io.MAX_FILE_BYTES`).
+    max_rows
+        Largest first dimension (rows) a header may claim for any array; None: no such limit.
 
     Returns
     -------
@@ -76,7 +80,8 @@ def load_npz(path: str | os.PathLike[str], *, max_bytes: int = MAX_FILE_BYTES) -
     SignalFileError
         Not an ``.npz`` archive (e.g. a single ``.npy`` file), a damaged or truncated archive
         (bad CRC, damaged deflate stream), a member that is not a ``.npy`` array or is given
-        twice, an object or record dtype, or claimed sizes above ``max_bytes``.
+        twice, an object or record dtype, or claimed sizes above ``max_bytes`` (or rows above
+        ``max_rows``).
     FileNotFoundError
         The file does not exist.
     """
@@ -97,7 +102,7 @@ def load_npz(path: str | os.PathLike[str], *, max_bytes: int = MAX_FILE_BYTES) -
             for info in archive.infolist():
                 key = _member_key(path, info, arrays)
                 with archive.open(info) as member:
-                    arrays[key] = _read_member(path, key, member, info.file_size, budget, max_bytes)
+                    arrays[key] = _read_member(path, key, member, info.file_size, budget, max_bytes, max_rows)
                 budget -= arrays[key].nbytes
     except SignalFileError:
         raise
@@ -156,7 +161,9 @@ def _member_key(path: Path, info: zipfile.ZipInfo, seen: Mapping[str, object]) -
     return key
 
 
-def _read_member(path: Path, key: str, member: IO[bytes], member_size: int, budget: int, max_bytes: int) -> np.ndarray:
+def _read_member(
+    path: Path, key: str, member: IO[bytes], member_size: int, budget: int, max_bytes: int, max_rows: int | None
+) -> np.ndarray:
     """Array of one archive member: its header is checked before its data (at most ``budget`` bytes) is read."""
     version = npy.read_magic(member)
     if version == (1, 0):
@@ -184,6 +191,13 @@ def _read_member(path: Path, key: str, member: IO[bytes], member_size: int, budg
         )
     if any(n < 0 for n in shape):
         raise SignalFileError(path, f"field {key!r}: the .npy header claims the negative shape {shape}", _DAMAGED)
+    if max_rows is not None and shape and shape[0] > max_rows:
+        raise SignalFileError(
+            path,
+            f"field {key!r}: the .npy header claims {shape[0]} rows (shape {shape}), more than the {max_rows} "
+            "rows a file of this kind may hold",
+            "split the data into several files",
+        )
     nbytes = math.prod(shape) * dtype.itemsize  # Python integers: no overflow
     if nbytes > budget:
         raise SignalFileError(
