@@ -1,0 +1,179 @@
+"""One trial of the nonlinear twin: fixed-point iteration of exact, block-lifted LTI simulations.
+
+The true force on axis i (x, y) is ``F_i = (K_i(p(t))/K_i,nominal)·u_i − F_c,i tanh(v_i(t)/v_s) + d_i(t)``
+— the motor constant at the *actual* position ``p(t) = p₀ + y(t)`` during the
+move, Coulomb friction (smoothed: ``sign`` is discontinuous at v = 0, ``tanh`` with
+a small v_s is not, and keeps the iteration a contraction), and a trial's force
+disturbance — while u (the command: feedback plus feedforward, N at the nominal
+motor constant) is held over each sample by the digital controller.
+
+Method. The loop with the motor constants frozen at p₀ is linear
+(:func:`gpff.machines.wirebonder.plant.loop_matrices`); the rest of the force,
+
+    w_i = (K_i(p₀ + y_mid)/K_i,nominal − K_i(p₀)/K_i,nominal)·u_i − F_c,i tanh(v_mid,i/v_s) + d_i(t_mid),
+
+enters it as an input disturbance held over each sample, evaluated at the
+sample's midpoint ``t_k + ts/2`` (the midpoint rule for the force's impulse over
+the sample; ``y_mid``, ``v_mid`` are exact outputs of the LTI simulation). Starting
+from ``w = 0`` the LTI loop is simulated exactly (the block-lifted recursion of
+:mod:`gpff.loop.lifted`) and w re-evaluated on the result, until the largest
+change of w falls below ``tol`` times the force scale (max |u|): the iteration
+contracts by about the relative ripple change over the move plus F_c/(v_s·m·ω_c),
+about 10 iterations to 1e-12 at the defaults, dominated by the friction's slope F_c/v_s at rest
+(Anderson acceleration was tried: it saved one iteration and cost more than it saved). The remaining difference to the
+continuous equations is the midpoint rule: measured against a fine-step RK4
+reference (substeps ts/20) in the tests.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gpff.loop.lifted import LiftedSystem, choose_block_length, lift, simulate_lifted
+from gpff.machines.wirebonder.motor import _ratio
+from gpff.machines.wirebonder.params import WirebonderParams
+from gpff.machines.wirebonder.plant import LoopMatrices
+
+__all__ = ["SimulationResult", "simulate_trial", "NotConvergedError"]
+
+Array = NDArray[np.float64]
+
+#: Default tolerance of the fixed-point iteration, relative to the largest command |u|.
+TOLERANCE = 1e-12
+#: Default cap on the iterations.
+MAX_ITERATIONS = 60
+
+
+class NotConvergedError(RuntimeError):
+    """The fixed-point iteration of a trial did not converge (the message says how far it got and what to change)."""
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Signals of one simulated trial, time along axis 0.
+
+    Attributes
+    ----------
+    error
+        e = r − (y + v), (N, 2), m.
+    output
+        Plant output y (x, y) relative to the operating position, noise-free, (N, 2), m.
+    control
+        Command u = C e + f, (N, 2), N at the nominal motor constant.
+    force
+        Actual force on x and y at mid-sample (motor, friction and disturbance), (N, 2), N.
+    head
+        Bond-head z, (N,), m.
+    iterations
+        Fixed-point iterations used.
+    change
+        Largest change of the input disturbance in the last iteration, N.
+    """
+
+    error: Array
+    output: Array
+    control: Array
+    force: Array
+    head: Array
+    iterations: int
+    change: float
+
+
+class _Lifts:
+    """Lifted matrices of one LoopMatrices per block length (built on first use).
+
+    ``"all"``: inputs ``[r − v; f]`` (4); ``"force"``: the force inputs f alone (2), for the iterations.
+    """
+
+    def __init__(self, matrices: LoopMatrices) -> None:
+        self.matrices = matrices
+        self._cache: dict[tuple[str, int], LiftedSystem] = {}
+
+    def get(self, which: str, n_samples: int) -> LiftedSystem:
+        m = self.matrices
+        b, d = (m.b, m.d) if which == "all" else (m.b[:, 2:4], m.d[:, 2:4])
+        length = choose_block_length(n_samples, m.a.shape[0], b.shape[1], m.c.shape[0])
+        key = (which, length)
+        if key not in self._cache:
+            self._cache[key] = lift(m.a, b, m.c, d, length)
+        return self._cache[key]
+
+
+def simulate_trial(
+    lifts: _Lifts,
+    params: WirebonderParams,
+    position: Array,
+    reference: Array,
+    feedforward: Array,
+    noise: Array,
+    disturbance: Array,
+    *,
+    friction: bool = True,
+    ripple: bool = True,
+    tol: float = TOLERANCE,
+    max_iterations: int = MAX_ITERATIONS,
+) -> SimulationResult:
+    """Simulate one trial by fixed-point iteration (module docstring).
+
+    Parameters
+    ----------
+    lifts
+        The lifted loop at ``position`` (motor constants frozen there).
+    params
+        The twin's parameters.
+    position
+        Operating position p₀ (x, y), m, shape (2,).
+    reference
+        r relative to p₀, (N, 2), m.
+    feedforward
+        f, (N, 2), N at the nominal motor constant.
+    noise
+        Measurement noise v, (N, 2), m.
+    disturbance
+        Force disturbance at the mid-sample instants ``t_k + ts/2``, (N, 2), N.
+    friction, ripple
+        Include Coulomb friction / the motor constant's change during the move (diagnosis switches).
+    tol, max_iterations
+        Stop when the largest change of w is below ``tol·max(max|u|, 1 N)``; give up (NotConvergedError)
+        after ``max_iterations``.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    m = lifts.matrices
+    n_samples = reference.shape[0]
+    gains = m.gains
+    # the loop is linear in its inputs: its response to [r − v; f] once, to the extra force w per iteration
+    base = simulate_lifted(
+        lifts.get("all", n_samples), np.concatenate([reference - noise, feedforward], axis=1)[:, :, None]
+    )[:, :, 0]
+    force_lift = lifts.get("force", n_samples)
+    fc = np.array([params.coulomb_x, params.coulomb_y])
+    w = np.zeros_like(reference)  # extra force in command units (divided by the frozen gains)
+    change, scale = math.inf, 1.0
+    for iteration in range(1, max_iterations + 1):
+        out = base + simulate_lifted(force_lift, w[:, :, None])[:, :, 0] if iteration > 1 else base
+        command = out[:, 4:6] - w
+        mid_pos, mid_vel = out[:, 6:8], out[:, 8:10]
+        extra = disturbance.copy()
+        if ripple:
+            extra += (_ratio(position[None, :] + mid_pos, params) - gains[None, :]) * command
+        if friction:
+            extra -= fc[None, :] * np.tanh(mid_vel / params.coulomb_velocity)
+        w_new = extra / gains[None, :]
+        change = float(np.max(np.abs(w_new - w))) * float(np.max(gains))
+        scale = max(float(np.max(np.abs(command))), 1.0)
+        if change <= tol * scale:
+            force = gains[None, :] * (command + w)
+            return SimulationResult(out[:, 0:2], out[:, 2:4], command, force, out[:, 10], iteration, change)
+        w = w_new
+    raise NotConvergedError(
+        f"the twin's trial simulation did not converge in {max_iterations} iterations (last change of the "
+        f"nonlinear force {change:.3g} N, tolerance {tol:g} × {scale:.3g} N): the ripple or friction is too strong "
+        "for the loop (lower ripple_x/ripple_y or coulomb_x/coulomb_y, raise coulomb_velocity) or raise max_iterations"
+    )
