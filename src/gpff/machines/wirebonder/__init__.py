@@ -11,6 +11,7 @@
 """
 
 from gpff.machines.wirebonder.machine import WirebonderTrial, WirebonderTwin
+from gpff.machines.wirebonder.calibration import MotorCalibration, calibrate_motor_constant
 from gpff.machines.wirebonder.motor import kmfc, kmfc_ratio, kmfc_x, kmfc_y
 from gpff.machines.wirebonder.params import WirebonderParams, to_normalised, to_physical
 from gpff.machines.wirebonder.plant import frozen_loop, nominal_loop
@@ -19,10 +20,12 @@ from gpff.machines.wirebonder.simulate import NotConvergedError
 
 __all__ = [
     "CS2Motion",
+    "MotorCalibration",
     "NotConvergedError",
     "WirebonderParams",
     "WirebonderTrial",
     "WirebonderTwin",
+    "calibrate_motor_constant",
     "cs2_basis",
     "cs2_reference",
     "frozen_loop",

@@ -36,7 +36,7 @@ class WirebonderTrial(Trial):
     head
         Bond-head z, (N,), m (regulated to zero; excited through the head coupling).
     force
-        Actual force on x and y at mid-sample (motor, friction, disturbance), (N, 2), N.
+        Actual force on x and y averaged over each sample (motor, friction, disturbance), (N, 2), N.
     iterations
         Fixed-point iterations of the simulation.
     """
@@ -181,7 +181,10 @@ class WirebonderTwin:
         )
 
     def trial_noise(self, n_samples: int, trial: int) -> tuple[Array, Array]:
-        """Measurement noise v (N, 2) m and force disturbance at mid-sample (N, 2) N of trial ``trial`` (0-based).
+        """Measurement noise v (N, 2) m and force disturbance (2N + 1, 2) N of trial ``trial`` (0-based).
+
+        The disturbance is given at the half-sample instants ``j·ts/2``, j = 0 … 2N (the simulation integrates
+        it over each sample).
 
         The disturbance of an axis is a sum of four sinusoids with log-uniform frequencies in
         ``disturbance_band``, random phases and Gaussian amplitudes of RMS ``disturbance_std``, minus its value
@@ -189,14 +192,14 @@ class WirebonderTwin:
         """
         par = self.params
         if not self.noise:
-            return np.zeros((n_samples, 2)), np.zeros((n_samples, 2))
+            return np.zeros((n_samples, 2)), np.zeros((2 * n_samples + 1, 2))
         rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(trial,)))
         v = rng.normal(0.0, par.noise_std, size=(n_samples, 2))
         low, high = par.disturbance_band
         freq = np.exp(rng.uniform(math.log(low), math.log(high), size=(_DISTURBANCE_COMPONENTS, 2)))
         phase = rng.uniform(0.0, 2.0 * math.pi, size=(_DISTURBANCE_COMPONENTS, 2))
         amp = rng.normal(0.0, par.disturbance_std * math.sqrt(2.0 / _DISTURBANCE_COMPONENTS), size=freq.shape)
-        t = (np.arange(n_samples) + 0.5) * par.ts
+        t = np.arange(2 * n_samples + 1) * (0.5 * par.ts)
         waves = np.sin(2.0 * math.pi * freq[None] * t[:, None, None] + phase[None]) - np.sin(phase)[None]
         return v, np.einsum("ncj,cj->nj", waves, amp)
 

@@ -96,13 +96,19 @@ def mechanics(params: WirebonderParams) -> tuple[Array, Array]:
     return a, b
 
 
-def _zoh(a: Array, b: Array, step: float) -> tuple[Array, Array]:
-    """Exact zero-order-hold (A_d, B_d) over ``step`` s via the matrix exponential of [[A, B], [0, 0]]."""
+def _zoh(a: Array, b: Array, step: float, centre: float) -> tuple[Array, Array, Array]:
+    """Exact hold matrices over ``h = step`` s: (e^{Ah}, Γ₀, Γ₁) for inputs held constant or ramping.
+
+    ``Γ₀ = ∫₀ʰ e^{Aσ} dσ B`` is the zero-order hold; ``Γ₁ = ∫₀ʰ e^{A(h−τ)} B (τ − centre) dτ`` maps a force
+    slope (N/s) about the instant ``centre`` (s after the step's start) to the state. Both come from one
+    matrix exponential of [[A, B, 0], [0, 0, I], [0, 0, 0]], whose top-right block is
+    ``Γ₂ = ∫₀ʰ e^{Aσ} B (h − σ) dσ = ∫₀ʰ e^{A(h−τ)} B τ dτ``, so ``Γ₁ = Γ₂ − centre·Γ₀``.
+    """
     n, m = b.shape
-    block = np.zeros((n + m, n + m))
-    block[:n, :n], block[:n, n:] = a, b
+    block = np.zeros((n + 2 * m, n + 2 * m))
+    block[:n, :n], block[:n, n : n + m], block[n : n + m, n + m :] = a, b, np.eye(m)
     e = expm(block * step)
-    return e[:n, :n], e[:n, n:]
+    return e[:n, :n], e[:n, n : n + m], e[:n, n + m :] - centre * e[:n, n : n + m]
 
 
 @dataclass(frozen=True)
@@ -118,8 +124,12 @@ class LoopMatrices:
     a, b
         Closed-loop (A, B) restricted to the inputs ``[r − v; f]`` (4 columns), shapes (n, n), (n, 4).
     c, d
-        Outputs ``[e (2); y (2); u (2); x, y at mid-sample (2); ẋ, ẏ at mid-sample (2); z (1)]`` (11 rows):
-        the mid-sample values are exact (the plant's state half a sample after t_k under the held force).
+        Outputs ``[e (2); y (2); u (2); x, y, ẋ, ẏ at t_k + ts/2 (4); z (1); x, y, ẋ, ẏ at t_k (4);
+        x, y, ẋ, ẏ at t_(k+1) (4)]`` (19 rows): the mid- and end-of-sample values are exact (the plant's
+        state under the force held over sample k).
+    b_slope, d_slope
+        Input and feedthrough columns, shapes (n, 2) and (19, 2), of a force *slope* on x and y (N/s, about
+        the sample's midpoint) over each sample: the exact first-order-hold correction the simulation uses.
     """
 
     loop: ClosedLoop
@@ -128,6 +138,8 @@ class LoopMatrices:
     b: Array
     c: Array
     d: Array
+    b_slope: Array
+    d_slope: Array
 
 
 @functools.lru_cache(maxsize=16)
@@ -139,8 +151,9 @@ def _position_independent(params: WirebonderParams) -> dict[str, Array]:
     """
     ts = params.ts
     a, b = mechanics(params)
-    ad, bd = _zoh(a, b, ts)
-    ah, bh = _zoh(a, b, 0.5 * ts)
+    # the force's slope is taken about the sample's midpoint, for the full and the half step alike
+    ad, bd, bd1 = _zoh(a, b, ts, 0.5 * ts)
+    ah, bh, bh1 = _zoh(a, b, 0.5 * ts, 0.5 * ts)
     cz = discretise(axis_controller(params.head_inertia, params.bandwidth_z, params), ts)
     az, bz, czc, czd = (np.asarray(x, dtype=float) for x in (cz.A, cz.B, cz.C, cz.D))
     nz = az.shape[0]
@@ -154,7 +167,19 @@ def _position_independent(params: WirebonderParams) -> dict[str, Array]:
     c_p = np.zeros((2, 6 + nz))
     c_p[0, 0] = c_p[1, 1] = 1.0
     ctrl = _xy_controller(params)
-    out = {"a_p": a_p, "b_unit": b_unit, "c_p": c_p, "ah": ah, "bh": bh, "uz": uz, "z_row": z_row}
+    out = {
+        "a_p": a_p,
+        "b_unit": b_unit,
+        "c_p": c_p,
+        "ad": ad,
+        "bd": bd,
+        "bd1": bd1,
+        "ah": ah,
+        "bh": bh,
+        "bh1": bh1,
+        "uz": uz,
+        "z_row": z_row,
+    }
     out.update({k: np.asarray(getattr(ctrl, k.upper()[-1]), dtype=float) for k in ("ca", "cb", "cc", "cd")})
     for arr in out.values():
         arr.setflags(write=False)
@@ -203,12 +228,17 @@ def loop_matrices(params: WirebonderParams, gains: ArrayLike) -> LoopMatrices:
     sel = [0, 1, 3, 4]  # x, y, ẋ, ẏ
     mid_c = pieces["ah"][sel] @ state_s + pieces["bh"][sel] @ f_c
     mid_d = pieces["bh"][sel] @ f_d
+    end_c = pieces["ad"][sel] @ state_s + pieces["bd"][sel] @ f_c
+    end_d = pieces["bd"][sel] @ f_d
     z_c = np.hstack([pieces["z_row"], np.zeros((1, n - 6))])
-    c_ext = np.vstack([c[:6], mid_c, z_c])
-    d_ext = np.vstack([d[:6], mid_d, np.zeros((1, 4))])
-    for arr in (g, b, c_ext, d_ext):
+    c_ext = np.vstack([c[:6], mid_c, z_c, state_s[sel], end_c])
+    d_ext = np.vstack([d[:6], mid_d, np.zeros((5, 4)), end_d])
+    # a force slope (N/s, x and y) over the sample: it moves the plant's state, not the outputs at t_k
+    b_slope = np.vstack([pieces["bd1"][:, :2], np.zeros((n - 6, 2))])
+    d_slope = np.vstack([np.zeros((6, 2)), pieces["bh1"][sel, :2], np.zeros((5, 2)), pieces["bd1"][sel, :2]])
+    for arr in (g, b, c_ext, d_ext, b_slope, d_slope):
         arr.setflags(write=False)
-    return LoopMatrices(loop, g, a, b, c_ext, d_ext)
+    return LoopMatrices(loop, g, a, b, c_ext, d_ext, b_slope, d_slope)
 
 
 def frozen_loop(position: ArrayLike, params: WirebonderParams | None = None) -> ClosedLoop:

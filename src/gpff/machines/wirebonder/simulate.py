@@ -10,18 +10,25 @@ motor constant) is held over each sample by the digital controller.
 Method. The loop with the motor constants frozen at p₀ is linear
 (:func:`gpff.machines.wirebonder.plant.loop_matrices`); the rest of the force,
 
-    w_i = (K_i(p₀ + y_mid)/K_i,nominal − K_i(p₀)/K_i,nominal)·u_i − F_c,i tanh(v_mid,i/v_s) + d_i(t_mid),
+    w_i(t) = (K_i(p₀ + y(t))/K_i,nominal − K_i(p₀)/K_i,nominal)·u_i − F_c,i tanh(v_i(t)/v_s) + d_i(t),
 
-enters it as an input disturbance held over each sample, evaluated at the
-sample's midpoint ``t_k + ts/2`` (the midpoint rule for the force's impulse over
-the sample; ``y_mid``, ``v_mid`` are exact outputs of the LTI simulation). Starting
+enters it as an input disturbance, over each sample a mean (Simpson's rule on w
+at ``t_k``, ``t_k + ts/2`` and ``t_(k+1)`` with the held command) plus a ramp of
+slope ``(w(t_(k+1)) − w(t_k))/ts`` about the midpoint — a first-order hold whose
+response the LTI loop gives exactly (:class:`~gpff.machines.wirebonder.plant.LoopMatrices`:
+``b_slope``); a parabola's part would not move the state at the sample's end to
+leading order. The positions and velocities at the three instants are exact
+outputs of the LTI simulation. Measured against a fine-step reference, holding
+the midpoint value alone left 4e-5 of the error's peak and Simpson's mean alone
+3e-5 (the friction's steep tanh near rest changes within a sample); the ramp
+removes that. Starting
 from ``w = 0`` the LTI loop is simulated exactly (the block-lifted recursion of
 :mod:`gpff.loop.lifted`) and w re-evaluated on the result, until the largest
 change of w falls below ``tol`` times the force scale (max |u|): the iteration
 contracts by about the relative ripple change over the move plus F_c/(v_s·m·ω_c),
 about 10 iterations to 1e-12 at the defaults, dominated by the friction's slope F_c/v_s at rest
-(Anderson acceleration was tried: it saved one iteration and cost more than it saved). The remaining difference to the
-continuous equations is the midpoint rule: measured against a fine-step RK4
+(Anderson acceleration was tried: it saved one iteration and cost more than it saved). The remaining difference to the continuous equations is the quadrature of w
+over a sample (third-order terms of its shape): measured against a fine-step RK4
 reference (substeps ts/20) in the tests.
 """
 
@@ -44,6 +51,9 @@ Array = NDArray[np.float64]
 
 #: Default tolerance of the fixed-point iteration, relative to the largest command |u|.
 TOLERANCE = 1e-12
+#: Output rows of x, y at the start, midpoint and end of each sample, and of ẋ, ẏ there (LoopMatrices.c).
+_POSITIONS = [11, 12, 6, 7, 15, 16]
+_VELOCITIES = [13, 14, 8, 9, 17, 18]
 #: Default cap on the iterations.
 MAX_ITERATIONS = 60
 
@@ -65,7 +75,7 @@ class SimulationResult:
     control
         Command u = C e + f, (N, 2), N at the nominal motor constant.
     force
-        Actual force on x and y at mid-sample (motor, friction and disturbance), (N, 2), N.
+        Actual force on x and y averaged over each sample (motor, friction and disturbance), (N, 2), N.
     head
         Bond-head z, (N,), m.
     iterations
@@ -86,7 +96,8 @@ class SimulationResult:
 class _Lifts:
     """Lifted matrices of one LoopMatrices per block length (built on first use).
 
-    ``"all"``: inputs ``[r − v; f]`` (4); ``"force"``: the force inputs f alone (2), for the iterations.
+    ``"all"``: inputs ``[r − v; f]`` (4); ``"force"``: the force inputs f (2, command units) and the force
+    slopes (2, N/s), for the iterations.
     """
 
     def __init__(self, matrices: LoopMatrices) -> None:
@@ -95,7 +106,10 @@ class _Lifts:
 
     def get(self, which: str, n_samples: int) -> LiftedSystem:
         m = self.matrices
-        b, d = (m.b, m.d) if which == "all" else (m.b[:, 2:4], m.d[:, 2:4])
+        if which == "all":
+            b, d = m.b, m.d
+        else:
+            b, d = np.hstack([m.b[:, 2:4], m.b_slope]), np.hstack([m.d[:, 2:4], m.d_slope])
         length = choose_block_length(n_samples, m.a.shape[0], b.shape[1], m.c.shape[0])
         key = (which, length)
         if key not in self._cache:
@@ -134,7 +148,7 @@ def simulate_trial(
     noise
         Measurement noise v, (N, 2), m.
     disturbance
-        Force disturbance at the mid-sample instants ``t_k + ts/2``, (N, 2), N.
+        Force disturbance at the half-sample instants ``j·ts/2``, j = 0 … 2N, (2N + 1, 2), N.
     friction, ripple
         Include Coulomb friction / the motor constant's change during the move (diagnosis switches).
     tol, max_iterations
@@ -154,24 +168,35 @@ def simulate_trial(
     )[:, :, 0]
     force_lift = lifts.get("force", n_samples)
     fc = np.array([params.coulomb_x, params.coulomb_y])
-    w = np.zeros_like(reference)  # extra force in command units (divided by the frozen gains)
+    dist3 = np.stack([disturbance[0:-1:2], disturbance[1::2], disturbance[2::2]])
+    w = np.zeros_like(reference)  # extra force's mean over each sample in command units (divided by the gains)
+    slope = np.zeros_like(reference)  # its slope over each sample, N/s
     change, scale = math.inf, 1.0
     for iteration in range(1, max_iterations + 1):
-        out = base + simulate_lifted(force_lift, w[:, :, None])[:, :, 0] if iteration > 1 else base
+        if iteration > 1:
+            out = base + simulate_lifted(force_lift, np.concatenate([w, slope], axis=1)[:, :, None])[:, :, 0]
+        else:
+            out = base
         command = out[:, 4:6] - w
-        mid_pos, mid_vel = out[:, 6:8], out[:, 8:10]
-        extra = disturbance.copy()
+        # the extra force at the start, midpoint and end of each sample (the command held over it): (3, N, 2)
+        forces = dist3.copy()
         if ripple:
-            extra += (_ratio(position[None, :] + mid_pos, params) - gains[None, :]) * command
+            where = position + out[:, _POSITIONS].reshape(n_samples, 3, 2).transpose(1, 0, 2)
+            forces += (_ratio(where, params) - gains) * command[None]
         if friction:
-            extra -= fc[None, :] * np.tanh(mid_vel / params.coulomb_velocity)
-        w_new = extra / gains[None, :]
-        change = float(np.max(np.abs(w_new - w))) * float(np.max(gains))
+            speed = out[:, _VELOCITIES].reshape(n_samples, 3, 2).transpose(1, 0, 2)
+            forces -= fc * np.tanh(speed / params.coulomb_velocity)
+        w_new = (forces[0] + 4.0 * forces[1] + forces[2]) / (6.0 * gains[None, :])  # Simpson's mean
+        slope_new = (forces[2] - forces[0]) / params.ts
+        change = max(
+            float(np.max(np.abs(w_new - w))) * float(np.max(gains)),
+            float(np.max(np.abs(slope_new - slope))) * params.ts,
+        )
         scale = max(float(np.max(np.abs(command))), 1.0)
         if change <= tol * scale:
-            force = gains[None, :] * (command + w)
-            return SimulationResult(out[:, 0:2], out[:, 2:4], command, force, out[:, 10], iteration, change)
-        w = w_new
+            mean_force = gains[None, :] * (command + w)  # the force's mean over each sample
+            return SimulationResult(out[:, 0:2], out[:, 2:4], command, mean_force, out[:, 10], iteration, change)
+        w, slope = w_new, slope_new
     raise NotConvergedError(
         f"the twin's trial simulation did not converge in {max_iterations} iterations (last change of the "
         f"nonlinear force {change:.3g} N, tolerance {tol:g} × {scale:.3g} N): the ripple or friction is too strong "
