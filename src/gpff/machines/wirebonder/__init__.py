@@ -10,8 +10,8 @@
 - :mod:`~gpff.machines.wirebonder.calibration`: the traditional motor-constant calibration.
 """
 
-from gpff.machines.wirebonder.machine import WirebonderTrial, WirebonderTwin
 from gpff.machines.wirebonder.calibration import MotorCalibration, calibrate_motor_constant
+from gpff.machines.wirebonder.machine import WirebonderTrial, WirebonderTwin
 from gpff.machines.wirebonder.motor import kmfc, kmfc_ratio, kmfc_x, kmfc_y
 from gpff.machines.wirebonder.params import WirebonderParams, to_normalised, to_physical
 from gpff.machines.wirebonder.plant import frozen_loop, nominal_loop

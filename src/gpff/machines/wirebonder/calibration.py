@@ -142,7 +142,7 @@ def calibrate_motor_constant(
     feedforward = np.zeros((n, 2))
     feedforward[:, a] = m0 * acc
     regressors = np.stack([m0 * acc, vel, np.sign(vel)], axis=1)
-    centres = -half + width * (np.arange(segments) + 0.5)
+    centres = np.asarray(-half + width * (np.arange(segments) + 0.5), dtype=np.float64)
     estimates = np.empty(segments)
     for i, c in enumerate(centres):
         start = np.zeros(2)

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -251,7 +252,7 @@ class WirebonderParams:
             raise ValueError(f"unknown WirebonderParams field(s) {unknown}; the fields are {sorted(known)}")
         values = {f.name: getattr(self, f.name) for f in fields(self)}
         values.update(changes)
-        return WirebonderParams(**values)  # type: ignore[arg-type]
+        return WirebonderParams(**values)
 
 
 def to_physical(p_norm: ArrayLike, params: WirebonderParams | None = None) -> Array:
@@ -329,9 +330,9 @@ def _positions(value: ArrayLike, name: str) -> Array:
     return arr
 
 
-def _field(check: object, value: object, name: str, hint: str, **kw: bool) -> float:
+def _field(check: Callable[..., float], value: object, name: str, hint: str, **kw: bool) -> float:
     try:
-        return check(value, name, **kw)  # type: ignore[operator, no-any-return]
+        return check(value, name, **kw)
     except ValueError as exc:
         raise ValueError(f"WirebonderParams.{exc}{hint}") from None
 

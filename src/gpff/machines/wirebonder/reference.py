@@ -2,12 +2,17 @@
 
 The basis (eq. 37): x gets ``[r̈_x, ṙ_x]``, y gets ``[r̈_y, ṙ_y, ψ(r_y)]``. In this twin
 the y–z coupling is the bond head's rigid-body coupling through its own servo
-loop: a y acceleration drives the head (mass-matrix term c), the z loop holds it
-with its (low-frequency) stiffness k_z, and its reaction on y is
-``F ≈ −(c²/k_z)·d⁴r_y/dt⁴`` (eliminate z from ``c ÿ + m_Z z̈ = −k_z z`` and
-``m_Y ÿ + c z̈ = F_y``). Hence ``ψ(r_y) = d⁴r_y/dt⁴``, the snap of the y
-reference (a plain derivative term, usable from a configuration file as order 4);
-its parameter is in kg s².
+loop: a y acceleration drives the head's rotation (mass-matrix term c), the z
+loop holds it with its dynamic stiffness k_z(s) = C_z(s) + m_Z s², and its
+reaction on y is ``F_y = −c² s⁴/k_z(s) · y``: eliminate z from
+``c ÿ + m_Z z̈ = −C_z z`` and ``m_Y ÿ + c z̈ = F_y``. Below the z bandwidth k_z
+is roughly a stiffness, so the coupling force is a snap term ``−(c²/k_z)·d⁴r_y/dt⁴``.
+Hence ``ψ(r_y) = d⁴r_y/dt⁴``, the snap of the y reference — a plain derivative
+term (order 4, usable from a configuration file), its parameter in kg s². It is
+small at the defaults: ILCBF at the centre estimates about −1.4e-8 kg s² with
+the coupling and +3e-9 kg s² without it. The twin's physics gives no nonlinear
+function of the y reference (the ripple enters through the position-dependent
+parameters, not through ψ).
 """
 
 from __future__ import annotations

@@ -34,11 +34,13 @@ reference (substeps ts/20) in the tests.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from threadpoolctl import ThreadpoolController
 
 from gpff.loop.lifted import LiftedSystem, choose_block_length, lift, simulate_lifted
 from gpff.machines.wirebonder.motor import _ratio
@@ -117,6 +119,12 @@ class _Lifts:
         return self._cache[key]
 
 
+@functools.lru_cache(maxsize=1)
+def _blas_controller() -> ThreadpoolController:
+    """The process's BLAS thread pools, inspected once (a fresh inspection costs 0.2 ms)."""
+    return ThreadpoolController()
+
+
 def simulate_trial(
     lifts: _Lifts,
     params: WirebonderParams,
@@ -159,6 +167,27 @@ def simulate_trial(
     -------
     SimulationResult
     """
+    # one BLAS thread: the products are small, and on a shared machine a second thread costs more than it gains
+    with _blas_controller().limit(limits=1, user_api="blas"):
+        return _iterate(
+            lifts, params, position, reference, feedforward, noise, disturbance, friction, ripple, tol, max_iterations
+        )
+
+
+def _iterate(
+    lifts: _Lifts,
+    params: WirebonderParams,
+    position: Array,
+    reference: Array,
+    feedforward: Array,
+    noise: Array,
+    disturbance: Array,
+    friction: bool,
+    ripple: bool,
+    tol: float,
+    max_iterations: int,
+) -> SimulationResult:
+    """The fixed-point iteration of :func:`simulate_trial`."""
     m = lifts.matrices
     n_samples = reference.shape[0]
     gains = m.gains
