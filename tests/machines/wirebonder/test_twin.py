@@ -20,6 +20,7 @@ from gpff.ilc import ILCBF
 from gpff.loop import ClosedLoop
 from gpff.machines import Machine
 from gpff.machines.wirebonder import (
+    NotConvergedError,
     WirebonderParams,
     WirebonderTwin,
     cs2_basis,
@@ -265,3 +266,34 @@ def test_trial_timing_is_printed(reference, mass_feedforward):
         best = min(best, (time.perf_counter() - start) / 10)
     print(f"\none CS2 trial ({reference.shape[0]} samples, {trial.iterations} iterations): {1e3 * best:.2f} ms")
     assert trial.iterations >= 2
+
+
+def test_iteration_cap_is_reported(reference, mass_feedforward):
+    twin = WirebonderTwin(noise=False, max_iterations=2)
+    with pytest.raises(NotConvergedError, match="max_iterations"):
+        twin.run_trial(np.zeros(2), reference, mass_feedforward)
+
+
+def test_trial_disturbance_has_the_stated_size_and_starts_at_rest():
+    twin = WirebonderTwin(seed=3)
+    n = 4000  # 0.4 s: several periods of the slowest component
+    draws = [twin.trial_noise(n, k) for k in range(60)]
+    v = np.stack([d[0] for d in draws])
+    dist = np.stack([d[1] for d in draws])
+    assert dist.shape == (60, 2 * n + 1, 2)
+    np.testing.assert_allclose(np.std(v), PAR.noise_std, rtol=0.02)
+    assert np.all(dist[:, 0] == 0.0)
+    # RMS of the fluctuation about each trial's mean, pooled: the stated disturbance_std within sampling scatter
+    rms = np.sqrt(np.mean((dist - dist.mean(axis=1, keepdims=True)) ** 2))
+    assert 0.6 * PAR.disturbance_std < rms < 1.4 * PAR.disturbance_std
+    assert np.all(WirebonderTwin(noise=False).trial_noise(10, 0)[1] == 0.0)
+
+
+def test_trial_carries_the_head_and_force_read_only(reference, mass_feedforward):
+    trial = WirebonderTwin(noise=False).run_trial(np.zeros(2), reference, mass_feedforward)
+    assert trial.head.shape == (reference.shape[0],) and trial.force.shape == reference.shape
+    assert np.max(np.abs(trial.head)) > 0  # the head coupling excites z
+    with pytest.raises(ValueError):
+        trial.head[0] = 1.0
+    # the force balances the motion: its mean over the move ≈ zero net impulse at rest at both ends
+    assert abs(np.sum(trial.force[:, 0]) * TS) < 1e-3 * np.max(np.abs(trial.force[:, 0])) * reference.shape[0] * TS

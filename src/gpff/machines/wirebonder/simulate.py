@@ -12,24 +12,29 @@ Method. The loop with the motor constants frozen at p₀ is linear
 
     w_i(t) = (K_i(p₀ + y(t))/K_i,nominal − K_i(p₀)/K_i,nominal)·u_i − F_c,i tanh(v_i(t)/v_s) + d_i(t),
 
-enters it as an input disturbance, over each sample a mean (Simpson's rule on w
-at ``t_k``, ``t_k + ts/2`` and ``t_(k+1)`` with the held command) plus a ramp of
-slope ``(w(t_(k+1)) − w(t_k))/ts`` about the midpoint — a first-order hold whose
-response the LTI loop gives exactly (:class:`~gpff.machines.wirebonder.plant.LoopMatrices`:
-``b_slope``); a parabola's part would not move the state at the sample's end to
-leading order. The positions and velocities at the three instants are exact
-outputs of the LTI simulation. Measured against a fine-step reference, holding
-the midpoint value alone left 4e-5 of the error's peak and Simpson's mean alone
-3e-5 (the friction's steep tanh near rest changes within a sample); the ramp
-removes that. Starting
-from ``w = 0`` the LTI loop is simulated exactly (the block-lifted recursion of
-:mod:`gpff.loop.lifted`) and w re-evaluated on the result, until the largest
-change of w falls below ``tol`` times the force scale (max |u|): the iteration
-contracts by about the relative ripple change over the move plus F_c/(v_s·m·ω_c),
-about 10 iterations to 1e-12 at the defaults, dominated by the friction's slope F_c/v_s at rest
-(Anderson acceleration was tried: it saved one iteration and cost more than it saved). The remaining difference to the continuous equations is the quadrature of w
-over a sample (third-order terms of its shape): measured against a fine-step RK4
-reference (substeps ts/20) in the tests.
+enters it as an input disturbance. Over each sample w is represented by its mean
+(Simpson's rule on w at ``t_k``, ``t_k + ts/2`` and ``t_(k+1)``, the command held)
+plus a ramp of slope ``(w(t_(k+1)) − w(t_k))/ts`` about the sample's midpoint: a
+first-order hold whose response the LTI loop gives exactly
+(:class:`~gpff.machines.wirebonder.plant.LoopMatrices`, ``b_slope``); a parabola
+left over would not move the state at the sample's end to leading order. The
+positions and velocities at the three instants are exact outputs of the LTI
+simulation.
+
+Starting from ``w = 0``, the LTI loop is simulated exactly (the block-lifted
+recursion of :mod:`gpff.loop.lifted`) and w re-evaluated on the result, until the
+largest change of w (mean and slope·ts) falls below ``tol`` times the force scale
+max(max |u|, 1 N). The iteration contracts by about 0.08 per step, set by the
+friction's slope F_c/v_s at rest against the loop's damping (the ripple's share,
+the relative change of K over the move, is far smaller): about 10 iterations to
+1e-12 at the defaults. Anderson acceleration was tried and saved one iteration at
+a higher cost per iteration.
+
+Accuracy, measured against a per-sample RK4 integration of the continuous
+equations with substeps ts/20 (tests/machines/wirebonder): 3e-8 of the error's
+peak at the defaults (1e-12 without Coulomb friction). Holding w's midpoint value
+alone left 4e-5, Simpson's mean alone 3e-5: the friction's steep tanh near rest
+changes within a sample, and the ramp term removes most of that.
 """
 
 from __future__ import annotations
