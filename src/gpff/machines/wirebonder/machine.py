@@ -16,7 +16,7 @@ from gpff.machines.wirebonder.motor import kmfc, kmfc_ratio
 from gpff.machines.wirebonder.params import WirebonderParams, check_normalised
 from gpff.machines.wirebonder.plant import frozen_loop, loop_is_stable, loop_matrices, nominal_loop
 from gpff.machines.wirebonder.simulate import MAX_ITERATIONS, TOLERANCE, _Lifts, simulate_trial
-from gpff.validation import finite_array
+from gpff.validation import finite_array, positive_scalar
 
 __all__ = ["WirebonderTrial", "WirebonderTwin"]
 
@@ -111,7 +111,10 @@ class WirebonderTwin:
         self.seed = _non_negative_int(seed, "seed")
         self.trials_run = _non_negative_int(start_trial, "start_trial")
         self.noise, self.friction, self.ripple = bool(noise), bool(friction), bool(ripple)
-        self.tol, self.max_iterations = float(tol), int(max_iterations)
+        self.tol = positive_scalar(tol, "tol")
+        self.max_iterations = _non_negative_int(max_iterations, "max_iterations")
+        if self.max_iterations < 1:
+            raise ValueError("max_iterations must be >= 1")
         self._lifts: OrderedDict[tuple[float, float], _Lifts] = OrderedDict()
         self._nominal = nominal_loop(self.params)
         self._check_stability()

@@ -24,11 +24,12 @@ simulation.
 Starting from ``w = 0``, the LTI loop is simulated exactly (the block-lifted
 recursion of :mod:`gpff.loop.lifted`) and w re-evaluated on the result, until the
 largest change of w (mean and slope·ts) falls below ``tol`` times the force scale
-max(max |u|, 1 N). The iteration contracts by about 0.08 per step, set by the
-friction's slope F_c/v_s at rest against the loop's damping (the ripple's share,
-the relative change of K over the move, is far smaller): about 10 iterations to
-1e-12 at the defaults. Anderson acceleration was tried and saved one iteration at
-a higher cost per iteration.
+max(max |u|, 1 N). The iteration contracts by about 0.08 per step, almost all of
+it from the Coulomb friction (without it, 5 iterations suffice; the ripple's
+share, the relative change of K over the move, is far smaller): about 10
+iterations to 1e-12 at the defaults. Tried and dropped: Anderson acceleration
+(one iteration fewer, each dearer) and a linear share F_c/v_s of the friction
+moved into the LTI loop (no fewer iterations).
 
 Accuracy, measured against a per-sample RK4 integration of the continuous
 equations with substeps ts/20 (tests/machines/wirebonder): 3e-8 of the error's
