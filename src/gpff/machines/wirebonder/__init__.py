@@ -1,4 +1,4 @@
-"""CS2 digital twin: a wirebonder's stacked xyz stage with motor force ripple (the article's §V, docs/cs2.md).
+"""CS2 digital twin: a wirebonder's stacked xyz stage with motor force ripple (the article's §V).
 
 - :mod:`~gpff.machines.wirebonder.params`: :class:`WirebonderParams` (validated SI parameters, documented
   defaults) and the position scale (:func:`to_physical`, :func:`to_normalised`);

@@ -58,7 +58,7 @@ class WirebonderTrial(Trial):
 
 
 class WirebonderTwin:
-    """Digital twin of the CS2 wirebonder (docs/cs2.md) following the :class:`gpff.machines.Machine` protocol.
+    """Digital twin of the CS2 wirebonder (the article's §V) following the :class:`gpff.machines.Machine` protocol.
 
     Parameters
     ----------

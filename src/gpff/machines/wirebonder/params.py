@@ -1,7 +1,7 @@
 """The physical parameters of the wirebonder twin (CS2, the article's §V), validated, and its position scale.
 
 Every value is in SI units (m, s, kg, N, A). The defaults describe a plausible
-xy table of a wirebonder with a rocker-arm bond head (docs/cs2.md):
+xy table of a wirebonder with a rocker-arm bond head:
 
 - a stacked stage: the x carriage carries the y carriage, which carries the bond
   head (z). The x motor moves all three (``mass_x + mass_y + mass_head`` =
