@@ -97,11 +97,11 @@ def check_campaign(campaign: Campaign) -> CheckReport:
     if config is not None:
         found = guarded(
             "table meta, key 'config'",
-            lambda: (config.domain.dim, campaign.basis.n_parameters, campaign.reference_signal.shape[0]),
+            lambda: (config.domain.dim, campaign.basis.n_parameters, campaign.reference_signal.shape),
         )
         if found is not None:
             d, k, n = found
-            shapes = {"position": (d,), "theta": (k,), "signal": (n,)}
+            shapes = {"position": (d,), "theta": (k,), "signal": tuple(n)}
 
     def check_shape(where: str, what: str, value: Any, kind: str) -> None:
         if value is None or kind not in shapes:

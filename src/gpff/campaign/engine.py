@@ -138,7 +138,9 @@ class Campaign(_Trials):
         try:  # a basis the reference cannot excite fails now, not after the first trial
             learning_matrices(self.jpsi, self.psi, cfg.ilc.we, cfg.ilc.wf)
         except ValueError as exc:
-            raise ConfigError(f"basis.derivatives = {list(cfg.basis.derivatives)}: {exc}") from None
+            key = cfg.basis.key_name
+            listed = [t.model_dump(exclude_none=True) for t in cfg.basis.columns] if key == "terms" else None
+            raise ConfigError(f"basis.{key} = {listed or list(cfg.basis.derivatives or ())}: {exc}") from None
         if not exchange.serves(cfg):  # built once to check its table; a file machine would make its folders
             factory.build_machine(cfg, self.directory, 0, None)
         self._check_prior()
@@ -185,7 +187,7 @@ class Campaign(_Trials):
 
     @cached_property
     def reference_signal(self) -> Array:
-        """Sampled reference (N,), m."""
+        """Sampled reference (N,) for one axis, (N, n_axes) for several, m."""
         from gpff.basis import sample_reference
 
         return sample_reference(self.reference, self.config.reference.ts)
@@ -199,15 +201,16 @@ class Campaign(_Trials):
 
     @cached_property
     def psi(self) -> Array:
-        """Ψ (N, nθ)."""
+        """Ψ (N, nθ) for one axis, (N, n_axes, nθ) for several."""
         return self.basis.matrix(self.reference, ts=self.config.reference.ts)
 
     @cached_property
     def jpsi(self) -> Array:
-        """J = SĜΨ (N, nθ) with the position-independent model."""
+        """J = SĜΨ (N, nθ) or (N, n_axes, nθ) with the position-independent model."""
         from gpff.campaign import factory
 
-        loop = factory.build_model_loop(self.config.model, self.config.reference.ts)
+        ref = self.config.reference
+        loop = factory.build_model_loop(self.config.model, ref.ts, ref.n_axes)
         return loop.process_sensitivity(self.psi)
 
     @cached_property

@@ -16,8 +16,10 @@ prefix is the campaign's id); if the trial's request file is in the outbox, it
 holds exactly the plan (a measurement of an edited request is refused); the
 measurement's campaign id (if echoed), configured error unit
 (``machine.error_unit``), sampling time and number of samples are the plan's;
-and its peak |error| is at most ``--max-error`` (this file only), else
-``machine.max_error``, else ``reference.distance``.
+and its peak |error| (over every axis) is at most ``--max-error`` (this file
+only), else ``machine.max_error``, else ``reference.distance`` (the longest
+axis' distance for several axes). A multi-axis campaign's requests and
+measurements hold (N, n_axes) signals with the axes named by ``reference.axes``.
 """
 
 from __future__ import annotations
@@ -170,7 +172,7 @@ class FileExchange:
                 raise CampaignError(
                     f"--max-error must be a positive, finite number of metres, got {max_error!r}"
                 ) from None
-            ceiling = MAX_ERROR_PER_DISTANCE * self.campaign.config.reference.distance
+            ceiling = MAX_ERROR_PER_DISTANCE * self.campaign.config.reference.longest_distance
             if max_error > ceiling:
                 raise CampaignError(
                     f"--max-error = {max_error:g} m is more than {MAX_ERROR_PER_DISTANCE:g} x reference.distance "
@@ -234,7 +236,7 @@ class FileExchange:
         if max_error is not None:
             bound, name = max_error, "--max-error"
         else:
-            bound = machine.max_error if machine.max_error is not None else cfg.reference.distance
+            bound = machine.max_error if machine.max_error is not None else cfg.reference.longest_distance
             name = "machine.max_error" + ("" if machine.max_error is not None else " (default: reference.distance)")
         peak = float(np.max(np.abs(error)))
         if peak > bound:

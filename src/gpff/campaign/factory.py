@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from gpff.basis import Basis
+from gpff.basis import Basis, Term
 from gpff.campaign.config import (
     BeamFields,
     CampaignConfig,
@@ -19,6 +19,7 @@ from gpff.campaign.config import (
     DomainConfig,
     FifthOrderReferenceConfig,
     GPConfig,
+    MassModelConfig,
     ModelConfig,
     ReferenceConfig,
     grid_counts,
@@ -42,21 +43,41 @@ __all__ = [
 ]
 
 
-def build_reference(cfg: ReferenceConfig) -> Profile:
-    """The motion profile of every trial."""
-    try:
-        if isinstance(cfg, FifthOrderReferenceConfig):
-            motion = fifth_order(cfg.distance, cfg.vmax, cfg.amax, cfg.jmax, cfg.smax, cfg.cmax, cfg.ts)
-        else:
-            motion = fourth_order(cfg.distance, cfg.vmax, cfg.amax, cfg.jmax, cfg.smax, cfg.ts)
-        return motion.with_settle(cfg.settle_time)
+def build_reference(cfg: ReferenceConfig) -> Profile | list[Profile]:
+    """The motion profile of every trial: one Profile, or one per axis (all of the same length).
+
+    Several axes all start at t = 0 with the same ``ts``; a shorter move is held at its end
+    (samples at rest appended), so every axis has the samples of the longest move plus
+    ``settle_time``.
+    """
+    profiles = []
+    for a in range(cfg.n_axes):
+        try:
+            bounds = [cfg.per_axis(k)[a] for k in ("distance", "vmax", "amax", "jmax", "smax")]
+            if isinstance(cfg, FifthOrderReferenceConfig):
+                motion = fifth_order(*bounds, cfg.per_axis("cmax")[a], cfg.ts)
+            else:
+                motion = fourth_order(*bounds, cfg.ts)
+            profiles.append(motion.with_settle(cfg.settle_time))
+        except ValueError as exc:
+            where = "[reference]" if cfg.n_axes == 1 else f"[reference] axis {a} ({cfg.axis_names[a]})"
+            raise ConfigError(f"{where}: {exc}") from None
+    if len(profiles) == 1:
+        return profiles[0]
+    n = max(p.n_samples for p in profiles)
+    try:  # k more samples at rest: settle_time = k sample periods
+        return [p.with_settle((n - p.n_samples) * p.sample_period) for p in profiles]
     except ValueError as exc:
         raise ConfigError(f"[reference]: {exc}") from None
 
 
 def build_basis(cfg: CampaignConfig) -> Basis:
-    """The feedforward basis Ψ."""
-    return Basis.derivatives(list(cfg.basis.derivatives), time_shift=cfg.basis.time_shift_s(cfg.reference.ts))
+    """The feedforward basis Ψ: plain derivative columns of one axis, or the terms' block basis (eq. 37)."""
+    shift = cfg.basis.time_shift_s(cfg.reference.ts)
+    if cfg.basis.derivatives is not None:
+        return Basis.derivatives(list(cfg.basis.derivatives), time_shift=shift)
+    terms = tuple(Term(t.order, t.function, t.axis, t.source_axis) for t in cfg.basis.columns)
+    return Basis(terms, n_axes=cfg.reference.n_axes, time_shift=shift)
 
 
 def build_beam(fields: BeamFields | dict[str, Any], key: str) -> Any:
@@ -64,9 +85,21 @@ def build_beam(fields: BeamFields | dict[str, Any], key: str) -> Any:
     return beam_from_fields(fields, key)
 
 
-def build_model_loop(cfg: ModelConfig, ts: float) -> ClosedLoop:
-    """The ILC model closed loop whose SĜ filters the basis (its ``kind`` from the registry); ts in s."""
-    return model_kind(cfg.kind).build(cfg, ts)
+def build_model_loop(cfg: ModelConfig, ts: float, n_axes: int = 1) -> ClosedLoop:
+    """The ILC model closed loop whose SĜ filters the basis (its ``kind`` from the registry); ts in s.
+
+    ``n_axes``: the reference's axes; a ``"mass"`` model with one mass and bandwidth gets them
+    on every axis, and a loop of another number of axes is refused.
+    """
+    if isinstance(cfg, MassModelConfig) and n_axes > cfg.n_axes:
+        cfg = MassModelConfig(mass=cfg.per_axis("mass", n_axes), bandwidth_hz=cfg.per_axis("bandwidth_hz", n_axes))
+    loop = model_kind(cfg.kind).build(cfg, ts)
+    if getattr(loop, "n_axes", n_axes) != n_axes:
+        raise ConfigError(
+            f"model.kind = {cfg.kind!r} builds a loop of {loop.n_axes} axes, but the reference has {n_axes}; "
+            "choose a model of as many axes as [reference]"
+        )
+    return loop
 
 
 def candidate_grid(cfg: DomainConfig) -> NDArray[np.float64]:

@@ -69,9 +69,10 @@ class CampaignConfig(Section):
     model needs a 1-D domain inside the beam; ``gp.kernels``,
     ``gp.noise_variance`` and ``gp.mean`` give one value or one per basis
     column; reflective and folded kernels mirror about a point inside the
-    domain, on its axes; ``basis.derivatives`` are at most the reference's
-    order; bandwidths lie below a tenth of the sampling frequency and the
-    simulated noise below the move's distance; ``design.parameters`` name basis columns;
+    domain, on its axes; the basis columns' derivative orders are at most the
+    reference's order and their axes below its number of axes
+    (``basis.derivatives`` for one axis only); bandwidths lie below a tenth of
+    the sampling frequency and the simulated noise below the move's distance; ``design.parameters`` name basis columns;
     ``design.positions`` and ``design.initial`` lie in the domain, with one
     coordinate per axis; ``design.initial`` lists no position twice and no more
     than ``stop.n_positions``; ``stop.min_gain`` needs an MI design.
@@ -119,18 +120,34 @@ class CampaignConfig(Section):
         return self
 
     def _check_basis(self) -> None:
-        order, ref = self.reference.order, self.reference
-        for i, n in enumerate(self.basis.derivatives):
-            if n > order:
+        order, ref, basis = self.reference.order, self.reference, self.basis
+        n_axes = ref.n_axes
+        if basis.derivatives is not None and n_axes > 1:
+            fail(
+                ("basis", "derivatives"),
+                f"is for a single-axis reference, but the reference has {n_axes} axes; list the columns of every "
+                "axis as basis.terms, e.g. terms = [{axis = 0, order = 2}, {axis = 1, order = 2}]",
+            )
+        for i, term in enumerate(basis.columns):
+            where: tuple[str | int, ...] = ("basis", "derivatives", i) if basis.terms is None else ("basis", "terms", i)
+            if term.order > order:
                 fail(
-                    ("basis", "derivatives", i),
-                    f"= {n} is above the order of the reference (reference.kind = {ref.kind!r}: {order}); its "
-                    f"derivatives above the {order}th are zero between the switching instants and hold only "
+                    where if basis.terms is None else (*where, "order"),
+                    f"= {term.order} is above the order of the reference (reference.kind = {ref.kind!r}: {order}); "
+                    f"its derivatives above the {order}th are zero between the switching instants and hold only "
                     f"impulses when sampled, so their θ cannot be learned; use orders 0..{order}",
                 )
+            for key, axis in (("axis", term.axis), ("source_axis", term.source_axis)):
+                if axis is not None and axis >= n_axes:
+                    fail(
+                        (*where, key),
+                        f"= {axis} is not an axis of the reference, which has {n_axes} (axes 0..{n_axes - 1}: "
+                        f"{', '.join(ref.axis_names)}); give one value per axis in [reference] or use an axis "
+                        f"index below {n_axes}",
+                    )
 
     def _check_gp(self) -> None:
-        n = len(self.basis.derivatives)
+        n = self.basis.n_parameters
         gp = self.gp
         if len(gp.kernels) not in (1, n):
             fail(
@@ -165,7 +182,7 @@ class CampaignConfig(Section):
                         )
 
     def _check_design(self) -> None:
-        n, design, dom = len(self.basis.derivatives), self.design, self.domain
+        n, design, dom = self.basis.n_parameters, self.design, self.domain
         if any(p >= n for p in design.parameters):
             fail(
                 ("design", "parameters"),

@@ -33,8 +33,8 @@ profile — stop `init` with one line naming the key path, e.g.
 **Limits.** A campaign file is at most 1,000,000 bytes (it is read no further, so a device or
 pipe without end is refused) and nests tables and lists at most 32 levels deep (kernel tables at
 most 8). Physical settings have ranges that say why, checked against the other tables: a
-derivative order of `basis.derivatives` is at most the profile's order (4 for `fourth_order`, 5
-for `fifth_order`: above it the derivatives are zero between the switching instants); every
+derivative order of `basis.derivatives` (or of a `basis.terms` entry) is at most the profile's
+order (4 for `fourth_order`, 5 for `fifth_order`: above it the derivatives are zero between the switching instants); every
 `bandwidth_hz` is at most 0.1/`reference.ts` (a tenth of the sampling frequency: a sampled lead
 loop that fast is unstable); the move, at least `distance`/`vmax` long, spans at least 10
 samples of `reference.ts`; `reference.distance` is at least 1e-9 m; `machine.noise_std` is at
@@ -70,6 +70,61 @@ same message as in a file.
 **Kinds.** `[machine] kind` and `[model] kind` come from a registry
 (`gpff.machines.registry.register_machine(kind, section_model, build)` and `register_model`): a new
 simulated machine is one section model and one constructor.
+"""
+
+_AXES = """\
+## Multi-axis campaigns
+
+A campaign moves one axis or several at once. For one axis every bound of `[reference]` is a
+number and `[basis] derivatives` lists the derivative columns. For several axes:
+
+- `[reference]`: `distance`, `vmax`, `amax`, `jmax`, `smax` (and `cmax`) each take a list with
+  one value per axis, or one number shared by every axis; every list has the same length, the
+  number of axes. `axes` names them (letters; default `x`, `y`, `z`, …). All axes start at
+  t = 0 with the same `ts`; an axis whose move is shorter is held at its end, so every axis has
+  the samples of the longest move plus `settle_time`. The move of every axis must span at least
+  10 samples (the message names the axis, e.g. `reference.distance[1]`).
+- `[basis] terms`: the columns of the block basis (docs/method.md, eq. 37) in parameter order,
+  one inline table each with `axis` (the force axis, 0-based, default 0), `order` (the
+  derivative order, at most the profile's), `function` (ψ: `"identity"`, `"sign"` or `"abs"`;
+  default `"identity"`) and `source_axis` (the reference axis differentiated, default `axis`).
+  Give `terms` or `derivatives`, not both; `derivatives` is for a single-axis reference.
+- Signals are (N, n_axes): the feedforward, the reference and the measured error; the ILC update
+  stacks the axes (docs/method.md), the error 2-norm and peak are taken over all axes, and
+  `machine.max_error` bounds the peak of every axis. Request and measurement files of a
+  file-exchange machine hold (N, n_axes) signals with the axis names (CSV columns `error_x`,
+  `error_y`, …).
+- `[model] kind = "mass"` takes `mass` and `bandwidth_hz` per axis (or one shared): a
+  decentralised model, one rigid mass under its own lead controller per axis. The beam machine
+  and model move one axis only.
+- The position domain is independent of the axes: a 2-D domain (two entries in `domain.lower`)
+  over which a 2-axis move is learned is the typical case; `gpff campaign report` then shows each
+  parameter's GP mean and standard deviation as heat maps over the domain with the training
+  positions.
+
+```toml
+[reference]
+kind = "fourth_order"
+axes = ["x", "y"]
+distance = [0.5e-3, 0.3e-3]   # m, one per axis
+vmax = 1e-3                   # shared by both axes
+amax = [1e-2, 2e-2]
+jmax = 0.25
+smax = 20.0
+ts = 1e-3
+
+[basis]
+terms = [
+  { axis = 0, order = 2 },                        # x: acceleration [kg]
+  { axis = 1, order = 2 },                        # y: acceleration [kg]
+  { axis = 1, order = 1, function = "sign" },     # y: Coulomb friction [N]
+]
+
+[model]
+kind = "mass"
+mass = [2.0, 1.0]             # kg, one per axis
+bandwidth_hz = 10.0
+```
 """
 
 _KERNELS = """\
@@ -232,7 +287,7 @@ def render_markdown(schema: dict[str, Any]) -> str:
             out += ["", f"### [{name}] kind = {_value(kind)}", "", _rst(model.get("description", ""))]
             _table(name, model, defs, out, done)
     rules = schema.get("description", "").split("\n\n", 1)[-1]
-    out += ["", "## Rules across sections", "", _rst(rules), "", _KERNELS]
+    out += ["", "## Rules across sections", "", _rst(rules), "", _AXES, "", _KERNELS]
     text = "\n".join(out)
     text = re.sub(r"\n{3,}", "\n\n", text)
     return text.rstrip("\n") + "\n"

@@ -1,6 +1,7 @@
 """The sections of a campaign file that do not depend on a registry: one frozen pydantic model each.
 
-The machine and ILC-model sections live with their kinds in
+The reference and basis sections (one axis or several) live in :mod:`gpff.campaign.schema_axes`
+and are re-exported here; the machine and ILC-model sections live with their kinds in
 :mod:`gpff.machines.registry`; the whole file is
 :class:`gpff.campaign.schema.CampaignConfig` (docs/campaigns.md).
 """
@@ -8,7 +9,7 @@ The machine and ILC-model sections live with their kinds in
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     AfterValidator,
@@ -21,6 +22,14 @@ from pydantic import (
     model_validator,
 )
 
+from gpff.campaign.schema_axes import (
+    REFERENCE_KINDS,
+    BasisConfig,
+    FifthOrderReferenceConfig,
+    FourthOrderReferenceConfig,
+    ReferenceConfig,
+    TermConfig,
+)
 from gpff.campaign.schema_base import (
     Integer,
     NonNegative,
@@ -28,7 +37,6 @@ from gpff.campaign.schema_base import (
     Positive,
     PositiveVector,
     Section,
-    Text,
     Vector,
     fail,
     in_range,
@@ -73,6 +81,7 @@ __all__ = [
     "ILCConfig",
     "ReferenceConfig",
     "StopConfig",
+    "TermConfig",
     "check_grid_size",
     "design_memory_gb",
     "grid_axis",
@@ -103,100 +112,6 @@ class CampaignSection(Section):
     seed: Annotated[Integer, Field(ge=0)] = key_field(
         0, "seeds the simulated measurement noise and the restarts of the GP hyperparameter fits"
     )
-
-
-class ReferenceConfig(Section):
-    """``[reference]``: the motion profile of every trial (make4-type fourth order, or fifth order), SI units."""
-
-    path = "reference"
-    kind: Text = key_field("fourth_order", "the profile's order")
-    distance: Annotated[
-        Positive, in_range(MIN_DISTANCE, unit="m", why="a nanometre; the basis columns scale with the distance")
-    ] = key_field(..., f"distance travelled, at least {MIN_DISTANCE:g} m", unit="m")
-    vmax: Positive = key_field(..., "velocity bound", unit="m/s")
-    amax: Positive = key_field(..., "acceleration bound", unit="m/s²")
-    jmax: Positive = key_field(..., "jerk bound", unit="m/s³")
-    smax: Positive = key_field(..., "snap bound", unit="m/s⁴")
-    ts: Positive = key_field(
-        ...,
-        f"sampling time of the machine; the move (at least distance/vmax long) must span {MIN_MOVE_SAMPLES} "
-        "samples or more",
-        unit="s",
-    )
-    settle_time: NonNegative = key_field(
-        0.0, "time at rest after the motion, part of every trial (learned and scored)", unit="s"
-    )
-
-    #: The profile's order: its top derivative (snap: 4, crackle: 5) is piecewise constant.
-    order: ClassVar[int] = 4
-
-    @model_validator(mode="after")
-    def _ts_small_against_the_move(self) -> ReferenceConfig:
-        shortest = self.distance / self.vmax  # s: no move is faster than at vmax throughout
-        if self.ts > shortest / MIN_MOVE_SAMPLES:
-            fail(
-                ("ts",),
-                f"= {self.ts:g} s is not small against the move: it lasts at least reference.distance / "
-                f"reference.vmax = {shortest:.6g} s, which must span at least {MIN_MOVE_SAMPLES} samples "
-                f"(ts <= {shortest / MIN_MOVE_SAMPLES:.6g} s); use the machine's sampling time",
-            )
-        return self
-
-
-class FourthOrderReferenceConfig(ReferenceConfig):
-    """``kind = "fourth_order"`` (the default): a fourth-order (make4-type) profile bounded up to snap."""
-
-    kind: Literal["fourth_order"] = key_field("fourth_order", "a fourth-order profile (bounds up to snap)")
-
-    @property
-    def cmax(self) -> None:
-        """A fourth-order profile has no crackle bound."""
-        return None
-
-
-class FifthOrderReferenceConfig(ReferenceConfig):
-    """``kind = "fifth_order"``: a fifth-order profile, bounded up to crackle (``cmax``)."""
-
-    kind: Literal["fifth_order"] = key_field("fifth_order", "a fifth-order profile (bounds up to crackle)")
-    order: ClassVar[int] = 5
-    cmax: Positive = key_field(..., "crackle bound", unit="m/s⁵")
-
-
-REFERENCE_KINDS: dict[str, type[ReferenceConfig]] = {
-    "fourth_order": FourthOrderReferenceConfig,
-    "fifth_order": FifthOrderReferenceConfig,
-}
-
-
-class BasisConfig(Section):
-    """``[basis]``: the feedforward basis Ψ, plain derivative columns of the reference (single axis)."""
-
-    path = "basis"
-    derivatives: Annotated[
-        tuple[
-            Annotated[
-                Integer,
-                Field(ge=0),
-                in_range(
-                    upper=MAX_DERIVATIVE,
-                    why="a profile's derivatives above its order, 4 or 5, are zero between its switching instants",
-                ),
-            ],
-            ...,
-        ],
-        Field(min_length=1),
-    ] = key_field(
-        ...,
-        "derivative orders of the reference, one parameter each, e.g. [2, 4]: θ = [k_fa (kg), k_fs (kg s²)]; "
-        "at most the profile's order (4 for fourth_order, 5 for fifth_order)",
-    )
-    time_shift: Literal["none", "half_sample"] = key_field(
-        "none", '"half_sample" evaluates Ψ at t_k + ts/2 (undoes the zero-order-hold lag)'
-    )
-
-    def time_shift_s(self, ts: float) -> float:
-        """The time shift in s for the sampling time ``ts`` (s)."""
-        return ts / 2 if self.time_shift == "half_sample" else 0.0
 
 
 class ILCConfig(Section):

@@ -255,7 +255,7 @@ def _summary_rows(
     return [
         ("campaign directory", str(campaign.directory)),
         ("machine", machine),
-        ("reference", f"{cfg.reference.kind}, {cfg.reference.distance * 1e3:.4g} mm, ts = {cfg.reference.ts:.3g} s"),
+        ("reference", _reference_line(cfg.reference)),
         ("basis (parameters)", ", ".join(names)),
         ("design strategy", cfg.design.strategy),
         ("design driven by", ", ".join(names[i] for i in cfg.design.parameters)),
@@ -268,3 +268,13 @@ def _summary_rows(
         ("finished", "yes" if status["finished"] else "no"),
         ("next position", "—" if nxt is None else format_position(nxt, POSITION_UNIT)),
     ]
+
+
+def _reference_line(ref: Any) -> str:
+    """``fourth_order, 0.5 mm, ts = 0.001 s``; several axes: ``fifth_order, x 7.5 mm, y 21.3 mm, ts = …``."""
+    distances = ref.per_axis("distance")
+    if len(distances) == 1:
+        moves = f"{distances[0] * 1e3:.4g} mm"
+    else:
+        moves = ", ".join(f"{name} {d * 1e3:.4g} mm" for name, d in zip(ref.axis_names, distances))
+    return f"{ref.kind}, {moves}, ts = {ref.ts:.3g} s"

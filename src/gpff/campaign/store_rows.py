@@ -138,7 +138,9 @@ class _RowReader:
             raise self._damaged(where, f"a number column holds {type(value).__name__} {value!r:.40}")
         return float(value)
 
-    def _array(self, blob: Any, table: str, where: str | None = None, ndim: int | None = None) -> NDArray[np.float64]:
+    def _array(
+        self, blob: Any, table: str, where: str | None = None, ndim: int | tuple[int, ...] | None = None
+    ) -> NDArray[np.float64]:
         where = where or f"table {table}"
         if not isinstance(blob, bytes):
             raise self._damaged(where, f"an array column holds {type(blob).__name__}, not an array blob")
@@ -146,6 +148,7 @@ class _RowReader:
             arr = decode_array(blob)
         except CorruptBlobError as exc:
             raise self._damaged(where, f"an array failed its check ({exc})") from None
-        if ndim is not None and arr.ndim != ndim:
-            raise self._damaged(where, f"an array has shape {arr.shape}, not {ndim}-D")
+        if ndim is not None and arr.ndim not in ((ndim,) if isinstance(ndim, int) else ndim):
+            dims = ndim if isinstance(ndim, int) else " or ".join(map(str, ndim))
+            raise self._damaged(where, f"an array has shape {arr.shape}, not {dims}-D")
         return arr

@@ -48,8 +48,8 @@ class TrialPlan:
     trial: int
     position: Array  # (d,), m
     theta_before: Array  # (nθ,)
-    reference: Array  # (N,), m
-    feedforward: Array  # (N,), N
+    reference: Array  # (N,) for one axis, (N, n_axes) for several, m
+    feedforward: Array  # same shape as reference, N
     campaign_tag: str = ""  # short campaign id, "" for a store written before campaign ids
 
     @property
@@ -150,10 +150,16 @@ class _Trials:
         file_sha256: str | None = None,
         request_done: str | None = None,
     ) -> TrialRecord:
-        """Commit a measured trial (and, after the last trial of a position, its GP data)."""
-        e = finite_array(error, "error", ndim=(1,))
+        """Commit a measured trial (and, after the last trial of a position, its GP data).
+
+        ``error``: the measured error, the shape of ``plan.reference`` ((N,) or (N, n_axes)), m;
+        its 2-norm and peak are taken over every axis.
+        """
+        e = finite_array(error, "error", ndim=(1, 2))
         if e.shape != plan.reference.shape:
-            raise CampaignError(f"measured error has {e.shape[0]} samples, the trial {plan.reference.shape[0]}")
+            if e.shape[0] != plan.reference.shape[0]:
+                raise CampaignError(f"measured error has {e.shape[0]} samples, the trial {plan.reference.shape[0]}")
+            raise CampaignError(f"measured error has shape {e.shape}, the trial's signals {plan.reference.shape}")
         theta_after = self._theta_after(plan, e)
         rec = TrialRecord(
             plan.step,

@@ -86,6 +86,13 @@ def beam_from_fields(fields: BeamFields | dict[str, Any], key: str) -> FlexibleB
 
 
 def _check_beam_domain(cfg: Any, beam: BeamFields, key: str) -> None:
+    n_axes = getattr(cfg.reference, "n_axes", 1)
+    if n_axes != 1:
+        fail(
+            (),
+            f'the beam ({key} = "beam") moves one axis, but the reference has {n_axes}; give [reference] one '
+            "number per bound (or choose a multi-axis machine and model)",
+        )
     dim = cfg.domain.dim
     if dim != 1:
         fail(

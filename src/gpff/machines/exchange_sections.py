@@ -67,9 +67,9 @@ class FileExchangeMachineConfig(MachineConfig):
     )
     max_error: Positive | None = key_field(
         None,
-        "a measurement whose peak |error| is larger is refused (a unit or scaling mistake)",
+        "a measurement whose peak |error| (over every axis) is larger is refused (a unit or scaling mistake)",
         unit="m",
-        default_text="reference.distance",
+        default_text="reference.distance (the longest axis')",
     )
 
     def check_directory(self, directory: str | Path) -> None:

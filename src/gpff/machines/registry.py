@@ -15,7 +15,7 @@ builds it. A new simulated machine plugs in with one call::
 Built in: machines ``"beam"`` (the simulated flexible beam of CS1, docs/cs1.md)
 and ``"file-exchange"`` (a real machine reached through request/measurement
 files); models ``"beam"`` (the nominal beam at a position) and ``"mass"`` (a
-rigid mass under a lead controller). Constructors import what they need when
+rigid mass under a lead controller per axis). Constructors import what they need when
 they run, so reading a configuration stays cheap.
 """
 
@@ -210,6 +210,7 @@ def _beam_machine(section: BeamMachineConfig, ctx: MachineContext) -> Machine:
 def _file_exchange_machine(section: FileExchangeMachineConfig, ctx: MachineContext) -> Machine:
     from gpff.machines.file_exchange import FileExchangeMachine
 
+    reference = ctx.config.reference
     return FileExchangeMachine(
         ctx.directory / section.outbox,
         ctx.directory / section.inbox,
@@ -218,6 +219,7 @@ def _file_exchange_machine(section: FileExchangeMachineConfig, ctx: MachineConte
         start_trial=ctx.start_trial,
         error_unit=section.error_unit,
         campaign_id=ctx.campaign_id,
+        axes=reference.axis_names if reference.n_axes > 1 else None,
     )
 
 
@@ -241,8 +243,14 @@ def _mass_model(section: MassModelConfig, ts: float) -> ClosedLoop:
     from gpff.controllers import lead_controller
     from gpff.loop import ClosedLoop
 
-    plant = control.ss(control.tf([1.0], [section.mass, 0.0, 0.0]))
-    return _loop(lambda: ClosedLoop(plant, lead_controller(section.mass, section.bandwidth_hz), ts=ts), "model", ts)
+    masses, bandwidths = section.per_axis("mass", section.n_axes), section.per_axis("bandwidth_hz", section.n_axes)
+    if len(masses) == 1:
+        plant = control.ss(control.tf([1.0], [masses[0], 0.0, 0.0]))
+        controller = lead_controller(masses[0], bandwidths[0])
+    else:  # decentralised: one rigid mass and one lead controller per axis, a diagonal MIMO loop
+        plant = control.append(*(control.ss(control.tf([1.0], [m, 0.0, 0.0])) for m in masses))
+        controller = control.append(*(lead_controller(m, fc) for m, fc in zip(masses, bandwidths)))
+    return _loop(lambda: ClosedLoop(plant, controller, ts=ts), "model", ts)
 
 
 def _loop(build: Callable[[], ClosedLoop], table: str, ts: float) -> ClosedLoop:

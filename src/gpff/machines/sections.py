@@ -10,7 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from gpff.campaign.schema_base import Positive, Section, Text, fail, key_field
+from gpff.campaign.schema_axes import PerAxis
+from gpff.campaign.schema_base import Section, Text, fail, key_field
 
 __all__ = ["CAMPAIGN_FILES", "MAX_BANDWIDTH_FRACTION", "MachineConfig", "MassModelConfig", "ModelConfig"]
 
@@ -77,14 +78,40 @@ class ModelConfig(Section):
 
 
 class MassModelConfig(ModelConfig):
-    """``kind = "mass"``: a rigid mass 1/(m s²) under a lead controller of crossover ``bandwidth_hz``."""
+    """``kind = "mass"``: a rigid mass 1/(m s²) under a lead controller of crossover ``bandwidth_hz``.
+
+    Several axes: ``mass`` and ``bandwidth_hz`` take one value per axis (or one shared by
+    all), and the model is decentralised: one mass and one lead controller per axis, no
+    coupling (a diagonal MIMO loop).
+    """
 
     kind: Literal["mass"] = key_field("mass", "a rigid mass")
-    mass: Positive = key_field(..., "the mass m", unit="kg")
-    bandwidth_hz: Positive = key_field(
-        4.0, "crossover frequency of the lead controller; at most 0.1/reference.ts", unit="Hz"
+    mass: PerAxis = key_field(..., "the mass m; one, or one per axis of the reference", unit="kg")
+    bandwidth_hz: PerAxis = key_field(
+        4.0, "crossover frequency of the lead controller, at most 0.1/reference.ts; one, or one per axis", unit="Hz"
     )
 
     def check_campaign(self, cfg: Any) -> None:
-        """A crossover below a tenth of the sampling frequency."""
-        _check_bandwidth(self.bandwidth_hz, "model.bandwidth_hz", cfg)
+        """A crossover below a tenth of the sampling frequency; one value, or one per axis of the reference."""
+        n_axes = getattr(cfg.reference, "n_axes", 1)
+        for key in ("mass", "bandwidth_hz"):
+            value = getattr(self, key)
+            if isinstance(value, tuple) and len(value) != n_axes:
+                fail(
+                    ("model", key),
+                    f"has {len(value)} values, but the reference has {n_axes} axes; give one value per axis, "
+                    "or one number shared by all",
+                )
+        for a, bandwidth in enumerate(self.per_axis("bandwidth_hz", n_axes)):
+            index = f"[{a}]" if isinstance(self.bandwidth_hz, tuple) else ""
+            _check_bandwidth(bandwidth, f"model.bandwidth_hz{index}", cfg)
+
+    def per_axis(self, key: str, n_axes: int) -> tuple[float, ...]:
+        """``mass`` (kg) or ``bandwidth_hz`` (Hz) for each of ``n_axes`` axes."""
+        value = getattr(self, key)
+        return tuple(value) if isinstance(value, tuple) else (float(value),) * n_axes
+
+    @property
+    def n_axes(self) -> int:
+        """Axes the keys name (1 unless a key is a list)."""
+        return max(len(v) if isinstance(v, tuple) else 1 for v in (self.mass, self.bandwidth_hz))
