@@ -165,17 +165,18 @@ class ReferenceConfig(Section):
 
     @model_validator(mode="after")
     def _ts_small_against_the_move(self) -> ReferenceConfig:
-        n = self.n_axes
-        for k in self._axis_keys():
-            value = getattr(self, k)
-            if isinstance(value, tuple) and len(value) != n:
+        lists = [(k, len(v)) for k in self._axis_keys() if isinstance(v := getattr(self, k), tuple)]
+        if self.axes is not None:
+            first, n = "reference.axes names", len(self.axes)
+        elif lists:
+            first, n = f"reference.{lists[0][0]} has", lists[0][1]
+        for k, length in lists:
+            if length != n:
                 fail(
                     (k,),
-                    f"has {len(value)} values, but the reference has {n} axes (the longest list of [reference], or "
-                    "reference.axes); give one value per axis, or one number shared by all",
+                    f"has {length} values, but {first} {n} (one per axis): give every list of [reference] one value "
+                    "per axis, or one number shared by all axes",
                 )
-        if self.axes is not None and len(self.axes) != n:  # pragma: no cover - n_axes counts the names
-            fail(("axes",), f"has {len(self.axes)} names for {n} axes")
         for a, (distance, vmax) in enumerate(zip(self.per_axis("distance"), self.per_axis("vmax"))):
             shortest = distance / vmax  # s: no move is faster than at vmax throughout
             if self.ts > shortest / MIN_MOVE_SAMPLES:
