@@ -12,16 +12,16 @@ tests run the command line in a subprocess with it once).
 from __future__ import annotations
 
 import sys
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-import control
 import numpy as np
 
 from gpff.campaign.schema_base import NonNegative, key_field
-from gpff.controllers import lead_controller
-from gpff.loop import ClosedLoop
 from gpff.machines.registry import MachineConfig, machine_kinds, register_machine, unregister_machine
-from gpff.machines.simulated import SimulatedMachine
+
+if TYPE_CHECKING:  # pragma: no cover
+    from gpff.loop import ClosedLoop
+    from gpff.machines.simulated import SimulatedMachine
 
 KIND = "toy-xy"
 NOMINAL_MASS = (2.0, 1.0)  # kg, x and y
@@ -36,6 +36,11 @@ def true_masses(p: Any) -> tuple[float, float]:
 
 def true_loop(p: Any, ts: float) -> ClosedLoop:
     """The toy's closed loop at position p (2,), m; ts in s."""
+    import control  # imported when a loop is built: the command line stays as quick to start as gpff
+
+    from gpff.controllers import lead_controller
+    from gpff.loop import ClosedLoop
+
     mx, my = true_masses(p)
     plant = control.append(
         control.ss(control.tf([1.0], [mx, 0.0, 0.0])), control.ss(control.tf([1.0], [my, FRICTION_Y, 0.0]))
@@ -52,6 +57,8 @@ class ToyXYConfig(MachineConfig):
 
 
 def _build(section: ToyXYConfig, ctx: Any) -> SimulatedMachine:
+    from gpff.machines.simulated import SimulatedMachine
+
     cfg = ctx.config
     return SimulatedMachine(
         lambda p: true_loop(p, cfg.reference.ts),
@@ -93,7 +100,7 @@ vmax = 1e-3
 amax = [1e-2, 2e-2]
 jmax = 0.25
 smax = 20.0
-ts = 1e-3
+ts = 2e-3
 
 [basis]
 terms = [

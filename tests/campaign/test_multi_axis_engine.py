@@ -35,19 +35,19 @@ def _padded(signal: np.ndarray, n: int, value: float) -> np.ndarray:
 
 @pytest.mark.parametrize("kind", ["fourth_order", "fifth_order"])
 def test_reference_is_the_per_axis_profiles_held_at_their_end(tmp_path, toy_kind, kind):
-    text = toy.config_text().replace("ts = 1e-3", "ts = 1e-3\nsettle_time = 0.0305")
+    text = toy.config_text().replace("ts = 2e-3", "ts = 2e-3\nsettle_time = 0.0305")
     if kind == "fifth_order":
         text = text.replace('kind = "fourth_order"', 'kind = "fifth_order"\ncmax = [2e3, 1e3]')
     with _campaign(tmp_path, text) as campaign:
         r, psi = campaign.reference_signal, campaign.psi
     bounds = [(0.5e-3, 1e-3, 1e-2, 0.25, 20.0), (0.3e-3, 1e-3, 2e-2, 0.25, 20.0)]
     if kind == "fifth_order":
-        profiles = [fifth_order(*b, c, 1e-3) for b, c in zip(bounds, (2e3, 1e3))]
+        profiles = [fifth_order(*b, c, 2e-3) for b, c in zip(bounds, (2e3, 1e3))]
     else:
-        profiles = [fourth_order(*b, 1e-3) for b in bounds]
+        profiles = [fourth_order(*b, 2e-3) for b in bounds]
     lengths = [p.position.size for p in profiles]
     assert lengths[0] != lengths[1]  # the axes' moves differ in length
-    n = max(lengths) + math.ceil(0.0305 / 1e-3)  # the longest move plus settle_time
+    n = max(lengths) + math.ceil(0.0305 / 2e-3)  # the longest move plus settle_time
     expected_r = np.column_stack([_padded(p.position, n, p.distance) for p in profiles])
     assert r.shape == (n, 2)
     np.testing.assert_allclose(r, expected_r, rtol=0, atol=1e-15)

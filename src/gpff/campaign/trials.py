@@ -155,7 +155,8 @@ class _Trials:
         ``error``: the measured error, the shape of ``plan.reference`` ((N,) or (N, n_axes)), m;
         its 2-norm and peak are taken over every axis.
         """
-        e = finite_array(error, "error", ndim=(1, 2))
+        # C order: a file reader may hand over (N, n_axes) in Fortran order, whose norm would sum in another order
+        e = np.ascontiguousarray(finite_array(error, "error", ndim=(1, 2)))
         if e.shape != plan.reference.shape:
             if e.shape[0] != plan.reference.shape[0]:
                 raise CampaignError(f"measured error has {e.shape[0]} samples, the trial {plan.reference.shape[0]}")
