@@ -139,8 +139,12 @@ class Campaign(_Trials):
             learning_matrices(self.jpsi, self.psi, cfg.ilc.we, cfg.ilc.wf)
         except ValueError as exc:
             key = cfg.basis.key_name
-            listed = [t.model_dump(exclude_none=True) for t in cfg.basis.columns] if key == "terms" else None
-            raise ConfigError(f"basis.{key} = {listed or list(cfg.basis.derivatives or ())}: {exc}") from None
+            listed: list[Any] = (
+                [t.model_dump(exclude_none=True) for t in cfg.basis.columns]
+                if key == "terms"
+                else list(cfg.basis.derivatives or ())
+            )
+            raise ConfigError(f"basis.{key} = {listed}: {exc}") from None
         if not exchange.serves(cfg):  # built once to check its table; a file machine would make its folders
             factory.build_machine(cfg, self.directory, 0, None)
         self._check_prior()

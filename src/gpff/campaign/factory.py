@@ -53,11 +53,13 @@ def build_reference(cfg: ReferenceConfig) -> Profile | list[Profile]:
     profiles = []
     for a in range(cfg.n_axes):
         try:
-            bounds = [cfg.per_axis(k)[a] for k in ("distance", "vmax", "amax", "jmax", "smax")]
+            distance, vmax, amax, jmax, smax = (
+                cfg.per_axis(k)[a] for k in ("distance", "vmax", "amax", "jmax", "smax")
+            )
             if isinstance(cfg, FifthOrderReferenceConfig):
-                motion = fifth_order(*bounds, cfg.per_axis("cmax")[a], cfg.ts)
+                motion = fifth_order(distance, vmax, amax, jmax, smax, cfg.per_axis("cmax")[a], cfg.ts)
             else:
-                motion = fourth_order(*bounds, cfg.ts)
+                motion = fourth_order(distance, vmax, amax, jmax, smax, cfg.ts)
             profiles.append(motion.with_settle(cfg.settle_time))
         except ValueError as exc:
             where = "[reference]" if cfg.n_axes == 1 else f"[reference] axis {a} ({cfg.axis_names[a]})"

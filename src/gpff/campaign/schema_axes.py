@@ -47,8 +47,8 @@ AXIS_KEYS = ("distance", "vmax", "amax", "jmax", "smax", "cmax")
 DEFAULT_AXIS_NAMES = ("x", "y", "z", "u", "v", "w")
 
 
-def _per_axis(scalar: Any) -> Any:
-    """The type of a key taking one value of type ``scalar`` or a non-empty list of them (one per axis).
+def _per_axis(scalar: Any) -> PlainValidator:
+    """The validator of a key taking one value of type ``scalar`` or a non-empty list of them (one per axis).
 
     One number stays a float (a single-axis file reads and writes as before); a
     list becomes a tuple, each entry checked like the number, its index in the message.
@@ -63,18 +63,18 @@ def _per_axis(scalar: Any) -> Any:
             return many.validate_python(tuple(value))
         return one.validate_python(value)
 
-    return Annotated[
-        float | tuple[float, ...],
-        PlainValidator(validate),
-        PlainSerializer(lambda v: list(v) if isinstance(v, tuple) else v, when_used="json"),
-        WithJsonSchema(number_list_schema({"type": "number", "exclusiveMinimum": 0})),
-    ]
+    return PlainValidator(validate)
 
 
-PerAxis = _per_axis(Positive)
-PerAxisDistance = _per_axis(
-    Annotated[Positive, in_range(MIN_DISTANCE, unit="m", why="a nanometre; the basis columns scale with the distance")]
-)
+_AS_LIST = PlainSerializer(lambda v: list(v) if isinstance(v, tuple) else v, when_used="json")
+_PER_AXIS_SCHEMA = WithJsonSchema(number_list_schema({"type": "number", "exclusiveMinimum": 0}))
+_DISTANCE = Annotated[
+    Positive, in_range(MIN_DISTANCE, unit="m", why="a nanometre; the basis columns scale with the distance")
+]
+#: One number > 0 (one axis, or shared by all) or a non-empty list of them, one per axis.
+PerAxis = Annotated[float | tuple[float, ...], _per_axis(Positive), _AS_LIST, _PER_AXIS_SCHEMA]
+#: A distance (m, at least MIN_DISTANCE), or a list of them, one per axis.
+PerAxisDistance = Annotated[float | tuple[float, ...], _per_axis(_DISTANCE), _AS_LIST, _PER_AXIS_SCHEMA]
 
 
 def _axis_names(value: Any) -> tuple[str, ...]:

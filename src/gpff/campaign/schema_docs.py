@@ -33,8 +33,8 @@ profile — stop `init` with one line naming the key path, e.g.
 **Limits.** A campaign file is at most 1,000,000 bytes (it is read no further, so a device or
 pipe without end is refused) and nests tables and lists at most 32 levels deep (kernel tables at
 most 8). Physical settings have ranges that say why, checked against the other tables: a
-derivative order of `basis.derivatives` (or of a `basis.terms` entry) is at most the profile's
-order (4 for `fourth_order`, 5 for `fifth_order`: above it the derivatives are zero between the switching instants); every
+derivative order of a `[basis]` column is at most the profile's order (4 for `fourth_order`, 5
+for `fifth_order`: above it the derivatives are zero between the switching instants); every
 `bandwidth_hz` is at most 0.1/`reference.ts` (a tenth of the sampling frequency: a sampled lead
 loop that fast is unstable); the move, at least `distance`/`vmax` long, spans at least 10
 samples of `reference.ts`; `reference.distance` is at least 1e-9 m; `machine.noise_std` is at
