@@ -173,4 +173,4 @@ def test_the_schema_file_is_json_with_every_kind():
         for d in schema["$defs"].values()
         if "kind" in d.get("properties", {})
     }
-    assert kinds == {'"beam"', '"file-exchange"', '"mass"', '"fourth_order"', '"fifth_order"'}
+    assert kinds == {'"beam"', '"file-exchange"', '"mass"', '"wirebonder"', '"fourth_order"', '"fifth_order"'}

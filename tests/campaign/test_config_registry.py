@@ -136,8 +136,8 @@ def test_a_toy_machine_kind_runs_a_campaign_from_toml(toy, tmp_path):
 def test_a_toy_kind_s_keys_are_checked_and_documented(toy):
     with pytest.raises(ConfigError, match=r"^machine\.mass must be > 0, got -1\.0$"):
         parse_config(TOY.replace("mass = 1.0\nslope", "mass = -1.0\nslope"))
-    with pytest.raises(ConfigError, match=r"\[machine\]: unknown key noise \(did you mean noise_std\?\)"):
-        parse_config(TOY.replace("slope = 2.0", "slope = 2.0\nnoise = 1e-9"))
+    with pytest.raises(ConfigError, match=r"\[machine\]: unknown key noise_sd \(did you mean noise_std\?\)"):
+        parse_config(TOY.replace("slope = 2.0", "slope = 2.0\nnoise_sd = 1e-9"))
     with pytest.raises(ConfigError, match=r'unknown key beam \(a key of kind = "beam", not of "toy"\)'):
         parse_config(TOY.replace("slope = 2.0", "slope = 2.0\nbeam = {}"))
     schema = json_schema()
@@ -147,7 +147,9 @@ def test_a_toy_kind_s_keys_are_checked_and_documented(toy):
 
 def test_unregistered_kinds_are_refused_and_leave_the_schema():
     assert "toy" not in machine_kinds() and "toy-mass" not in model_kinds()
-    with pytest.raises(ConfigError, match=r'machine\.kind must be one of "beam", "file-exchange"; got \'toy\''):
+    with pytest.raises(
+        ConfigError, match=r'machine\.kind must be one of "beam", "file-exchange", "wirebonder"; got \'toy\''
+    ):
         parse_config(TOY)
     with pytest.raises(ConfigError, match="machine.kind must be one of"):
         machine_kind("toy")

@@ -12,10 +12,11 @@ builds it. A new simulated machine plugs in with one call::
 
     register_machine("toy", ToyConfig, lambda section, ctx: SimulatedMachine(...))
 
-Built in: machines ``"beam"`` (the simulated flexible beam of CS1, docs/cs1.md)
-and ``"file-exchange"`` (a real machine reached through request/measurement
-files); models ``"beam"`` (the nominal beam at a position) and ``"mass"`` (a
-rigid mass under a lead controller per axis). Constructors import what they need when
+Built in: machines ``"beam"`` (the simulated flexible beam of CS1, docs/cs1.md),
+``"wirebonder"`` (the simulated wirebonder of CS2) and ``"file-exchange"`` (a
+real machine reached through request/measurement files); models ``"beam"`` (the
+nominal beam at a position), ``"mass"`` (a rigid mass under a lead controller per axis)
+and ``"wirebonder"`` (the twin's nominal rigid-body loop). Constructors import what they need when
 they run, so reading a configuration stays cheap.
 """
 
@@ -35,6 +36,11 @@ from gpff.machines.sections import (
     MachineConfig,
     MassModelConfig,
     ModelConfig,
+)
+from gpff.machines.wirebonder_sections import (
+    WirebonderMachineConfig,
+    WirebonderModelConfig,
+    wirebonder_params,
 )
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -223,6 +229,20 @@ def _file_exchange_machine(section: FileExchangeMachineConfig, ctx: MachineConte
     )
 
 
+def _wirebonder_machine(section: WirebonderMachineConfig, ctx: MachineContext) -> Machine:
+    from gpff.machines.wirebonder import WirebonderTwin
+
+    params = wirebonder_params(section.wirebonder, ctx.config.reference.ts, "machine.wirebonder")
+    return WirebonderTwin(params, seed=ctx.config.seed, noise=section.noise, start_trial=ctx.start_trial)
+
+
+def _wirebonder_model(section: WirebonderModelConfig, ts: float) -> ClosedLoop:
+    from gpff.machines.wirebonder import nominal_loop
+
+    params = wirebonder_params(section.wirebonder, ts, "model.wirebonder")
+    return _loop(lambda: nominal_loop(params), "model.wirebonder", ts)
+
+
 def _beam_model(section: BeamModelConfig, ts: float) -> ClosedLoop:
     import numpy as np
 
@@ -269,5 +289,7 @@ def _loop(build: Callable[[], ClosedLoop], table: str, ts: float) -> ClosedLoop:
 
 register_machine("beam", BeamMachineConfig, _beam_machine)
 register_machine("file-exchange", FileExchangeMachineConfig, _file_exchange_machine)
+register_machine("wirebonder", WirebonderMachineConfig, _wirebonder_machine)
 register_model("beam", BeamModelConfig, _beam_model)
 register_model("mass", MassModelConfig, _mass_model)
+register_model("wirebonder", WirebonderModelConfig, _wirebonder_model)
