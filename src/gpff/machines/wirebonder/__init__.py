@@ -10,13 +10,40 @@
 - :mod:`~gpff.machines.wirebonder.calibration`: the traditional motor-constant calibration.
 """
 
-from gpff.machines.wirebonder.calibration import MotorCalibration, calibrate_motor_constant
-from gpff.machines.wirebonder.machine import WirebonderTrial, WirebonderTwin
-from gpff.machines.wirebonder.motor import kmfc, kmfc_ratio, kmfc_x, kmfc_y
-from gpff.machines.wirebonder.params import WirebonderParams, to_normalised, to_physical
-from gpff.machines.wirebonder.plant import frozen_loop, nominal_loop
-from gpff.machines.wirebonder.reference import CS2Motion, cs2_basis, cs2_reference
-from gpff.machines.wirebonder.simulate import NotConvergedError
+from typing import TYPE_CHECKING
+
+from gpff.lazy import lazy_exports
+
+if TYPE_CHECKING:  # pragma: no cover
+    from gpff.machines.wirebonder.calibration import MotorCalibration, calibrate_motor_constant
+    from gpff.machines.wirebonder.machine import WirebonderTrial, WirebonderTwin
+    from gpff.machines.wirebonder.motor import kmfc, kmfc_ratio, kmfc_x, kmfc_y
+    from gpff.machines.wirebonder.params import WirebonderParams, to_normalised, to_physical
+    from gpff.machines.wirebonder.plant import frozen_loop, nominal_loop
+    from gpff.machines.wirebonder.reference import CS2Motion, cs2_basis, cs2_reference
+    from gpff.machines.wirebonder.simulate import NotConvergedError
+
+#: Public name → its module, imported when the name is first used (the parameters and the motor
+#: constants need no python-control; the campaign configuration reads them).
+_EXPORTS = {
+    "CS2Motion": "gpff.machines.wirebonder.reference",
+    "MotorCalibration": "gpff.machines.wirebonder.calibration",
+    "NotConvergedError": "gpff.machines.wirebonder.simulate",
+    "WirebonderParams": "gpff.machines.wirebonder.params",
+    "WirebonderTrial": "gpff.machines.wirebonder.machine",
+    "WirebonderTwin": "gpff.machines.wirebonder.machine",
+    "calibrate_motor_constant": "gpff.machines.wirebonder.calibration",
+    "cs2_basis": "gpff.machines.wirebonder.reference",
+    "cs2_reference": "gpff.machines.wirebonder.reference",
+    "frozen_loop": "gpff.machines.wirebonder.plant",
+    "kmfc": "gpff.machines.wirebonder.motor",
+    "kmfc_ratio": "gpff.machines.wirebonder.motor",
+    "kmfc_x": "gpff.machines.wirebonder.motor",
+    "kmfc_y": "gpff.machines.wirebonder.motor",
+    "nominal_loop": "gpff.machines.wirebonder.plant",
+    "to_normalised": "gpff.machines.wirebonder.params",
+    "to_physical": "gpff.machines.wirebonder.params",
+}
 
 __all__ = [
     "CS2Motion",
@@ -37,3 +64,5 @@ __all__ = [
     "to_normalised",
     "to_physical",
 ]
+
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
