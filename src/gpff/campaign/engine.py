@@ -39,6 +39,7 @@ from gpff.campaign.store import DecisionRecord, Store, StoreError, TrialRecord
 from gpff.campaign.trials import TAG_LENGTH, Array, CampaignError, CampaignWarning, TrialPlan, _Trials
 
 if TYPE_CHECKING:  # pragma: no cover
+    from gpff.feedforward import PositionDependentFeedforward
     from gpff.gp import ParameterModel
     from gpff.machines.base import Machine
 
@@ -264,6 +265,30 @@ class Campaign(_Trials):
         model = model.fit(x, y) if x.shape[0] else model
         self._model = (key, model)
         return model
+
+    def feedforward(self) -> PositionDependentFeedforward:
+        """The learned feedforward f = Ψ(r) θ(p) for any task (:class:`gpff.feedforward.PositionDependentFeedforward`).
+
+        Built from :meth:`parameter_model` on the current data, the campaign's basis, its domain
+        (positions outside are refused) and ``reference.ts``; K_mfc is 1 (the learned θ includes it).
+        CampaignError while the campaign holds no estimates.
+        """
+        from gpff.feedforward import PositionDependentFeedforward
+
+        model = self.parameter_model()
+        if not hasattr(model, "kernels_"):
+            raise CampaignError(
+                "the campaign holds no estimates yet, so there is no learned feedforward: "
+                "run trials ('gpff campaign run' or 'next'/'ingest') or append estimates first"
+            )
+        cfg = self.config
+        return PositionDependentFeedforward(
+            model,
+            self.basis,
+            domain=np.column_stack([cfg.domain.lower, cfg.domain.upper]),
+            ts=cfg.reference.ts,
+            campaign_id=self.campaign_id,
+        )
 
     def stop_reason(self) -> str | None:
         """The stopping rule that holds, None while none does.
