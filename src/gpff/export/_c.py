@@ -45,10 +45,9 @@ class _Emitter:
         kc = f"static double kc_{i}(const double *x, const double *y)"
         kd = f"static double kd_{i}(const double *x)"
         out: list[str] = []
-        if kind in ("constant", "white"):
-            value = node["value"] if kind == "constant" else node["noise_level"]
-            cross = _f(value) if kind == "constant" else "0.0"
-            out.append(f"{kc}\n{{\n    (void)x;\n    (void)y;\n    return {cross};\n}}\n")
+        if kind == "constant":
+            value = node["value"]
+            out.append(f"{kc}\n{{\n    (void)x;\n    (void)y;\n    return {_f(value)};\n}}\n")
             out.append(f"{kd}\n{{\n    (void)x;\n    return {_f(value)};\n}}\n")
         elif kind in ("rbf", "matern", "periodic", "rational_quadratic"):
             out.append(self._stationary(node, dim, kc))
@@ -138,7 +137,7 @@ class _Emitter:
                 tail = "    t = sqrt(s) * sqrt(5.0);\n    return (1.0 + t + t * t / 3.0) * exp(-t);\n"
         elif kind == "periodic":
             tail = (
-                f"    t = sin(GPFF_PI_ * sqrt(s) / {_f(node['periodicity'])}) / {_f(node['length_scale'])};\n"
+                f"    t = sin(GPFF_PI_ / {_f(node['periodicity'])} * sqrt(s)) / {_f(node['length_scale'])};\n"
                 "    return exp(-2.0 * (t * t));\n"
             )
         else:

@@ -4,7 +4,7 @@ validation of a read node, and a NumPy evaluation that needs neither.
 A node is ``{"type": ..., fields..., children...}``; its input is a position vector of the node's
 dimension (the root: d; below an ``on_axes`` node: the number of its axes), in m. Two functions define
 each node: the cross-covariance ``k(x, y)`` of a query x with a training input y, and the prior
-variance ``k(x, x)`` (they differ for ``white``, which adds variance but no covariance).
+variance ``k(x, x)``.
 """
 
 from __future__ import annotations
@@ -29,7 +29,6 @@ class ExportError(ValueError):
 #: Node type → (required scalar/list fields, child key or None). The schema of a kernel node.
 NODE_FIELDS: dict[str, tuple[tuple[str, ...], str | None]] = {
     "constant": (("value",), None),
-    "white": (("noise_level",), None),
     "rbf": (("length_scale",), None),
     "matern": (("length_scale", "nu"), None),
     "periodic": (("length_scale", "periodicity"), None),
@@ -58,8 +57,6 @@ def kernel_node(kernel: skk.Kernel, where: str = "kernel") -> dict[str, Any]:
     t = type(kernel)
     if t is skk.ConstantKernel:
         return {"type": "constant", "value": float(kernel.constant_value)}
-    if t is skk.WhiteKernel:
-        return {"type": "white", "noise_level": float(kernel.noise_level)}
     if t is skk.RBF:
         return {"type": "rbf", "length_scale": _length(kernel.length_scale, where)}
     if t is skk.Matern:
@@ -120,7 +117,7 @@ def kernel_node(kernel: skk.Kernel, where: str = "kernel") -> dict[str, Any]:
     if t is OnAxes:
         return {"type": "on_axes", "axes": list(_check_axes(kernel.axes)), "kernel": kernel_node(kernel.kernel, where)}
     raise ExportError(
-        f"{where}: kernel {t.__qualname__} has no exported form; export supports ConstantKernel, WhiteKernel, RBF, "
+        f"{where}: kernel {t.__qualname__} has no exported form; export supports ConstantKernel, RBF, "
         "Matern (nu 0.5/1.5/2.5), ExpSineSquared, RationalQuadratic, DotProduct, Exponentiation, Sum, Product, "
         "ReflectiveSymmetric, FoldedKernel and OnAxes (every kernel a campaign configuration accepts)"
     )
@@ -175,7 +172,7 @@ def check_node(node: Any, dim: int, where: str = "kernel") -> None:
         if isinstance(ls, list) and len(ls) != dim:
             raise ExportError(f"{where}.length_scale has {len(ls)} entries for an input of dimension {dim}")
     for key in fields:
-        if key in ("value", "noise_level", "periodicity", "alpha"):
+        if key in ("value", "periodicity", "alpha"):
             _number(node, key, where)
         elif key in ("sigma_0", "exponent"):
             _number(node, key, where, positive=False)
@@ -257,8 +254,6 @@ def cross(node: Mapping[str, Any], x: Array, y: Array) -> Array:
     shape = np.broadcast_shapes(x.shape[:-1], y.shape[:-1])
     if kind == "constant":
         return np.full(shape, float(node["value"]))
-    if kind == "white":
-        return np.zeros(shape)
     if kind == "rbf":
         return np.exp(-0.5 * _scaled_sq(x, y, node["length_scale"]))
     if kind == "matern":
@@ -272,7 +267,7 @@ def cross(node: Mapping[str, Any], x: Array, y: Array) -> Array:
         return (1.0 + k + k**2 / 3.0) * np.exp(-k)
     if kind == "periodic":
         d = np.sqrt(_scaled_sq(x, y, 1.0))
-        s = np.sin(np.pi * d / node["periodicity"])
+        s = np.sin(np.pi / node["periodicity"] * d)
         return np.exp(-2 * (s / node["length_scale"]) ** 2)
     if kind == "rational_quadratic":
         d2 = _scaled_sq(x, y, 1.0)
@@ -309,8 +304,6 @@ def variance(node: Mapping[str, Any], x: Array) -> Array:
     shape = x.shape[:-1]
     if kind == "constant":
         return np.full(shape, float(node["value"]))
-    if kind == "white":
-        return np.full(shape, float(node["noise_level"]))
     if kind in ("rbf", "matern", "periodic", "rational_quadratic"):
         return np.ones(shape)
     if kind == "dot_product":
