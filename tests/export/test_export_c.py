@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DOMAIN_2D, SPECS_2D, extra_kernels, feedforward_2d
+from export_models import DOMAIN_2D, SPECS_2D, extra_kernels, feedforward_2d
 
 from gpff.basis import derivative
 from gpff.export import ExportError, build_document, c_sources, load_json, write_c, write_json

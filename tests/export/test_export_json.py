@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import DOMAIN_2D, SPECS_2D, data_2d, extra_kernels, feedforward_2d, fitted
+from export_models import DOMAIN_2D, SPECS_2D, data_2d, extra_kernels, feedforward_2d, fitted
 from sklearn.gaussian_process import kernels as skk
 
 from gpff.export import (

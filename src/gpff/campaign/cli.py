@@ -1,4 +1,4 @@
-"""``gpff campaign …`` subcommands: init, run, next, ingest, status, append, unappend, report, check.
+"""``gpff campaign …`` subcommands: init, run, next, ingest, status, append, unappend, report, check, feedforward, export.
 
 Every failure caused by the user's input (configuration, files, store) ends
 with a one-line message on stderr and exit status 2, and leaves the store
@@ -225,6 +225,24 @@ def _cmd_check(args: argparse.Namespace) -> int:
     )
 
 
+def _cmd_feedforward(args: argparse.Namespace) -> int:
+    from gpff.campaign.deploy import write_feedforward
+
+    with _open(args.directory, readonly=True) as c:
+        path, evaluation = write_feedforward(c, args.reference, args.position, args.out, args.at, args.along)
+    print(f"wrote the feedforward ({evaluation}) to {path}")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from gpff.campaign.deploy import export_campaign
+
+    with _open(args.directory, readonly=True) as c:
+        paths = export_campaign(c, args.format, args.out, args.prefix)
+    print("\n".join(str(p) for p in paths))
+    return 0
+
+
 def _metres(text: str | None, option: str) -> float | None:
     """A positive, finite length in m given as ``option`` (None if not given)."""
     if text is None:
@@ -295,6 +313,20 @@ def add_campaign_parser(sub: Any) -> None:
     p = cs.add_parser("check", help="check the store: SQLite integrity, schema, every stored row (read only)")
     p.add_argument("directory")
     p.set_defaults(func=_guarded(_cmd_check))
+    p = cs.add_parser("feedforward", help="the learned feedforward of a new motion task (reference file in, f out)")
+    p.add_argument("directory")
+    p.add_argument("--reference", required=True, help="reference file (.npz/.mat/.csv: ts, reference, reference_unit)")
+    p.add_argument("--position", required=True, metavar="P", help="position the reference is relative to, m (x,y,…)")
+    p.add_argument("--out", required=True, help="result file (.npz/.mat/.csv); must not exist")
+    p.add_argument("--at", choices=("start", "middle", "end"), default="start", help="where θ is frozen")
+    p.add_argument("--along", action="store_true", help="evaluate θ(p(t)) sample by sample along the move instead")
+    p.set_defaults(func=_guarded(_cmd_feedforward))
+    p = cs.add_parser("export", help="export the learned feedforward for a real-time target (JSON or C99)")
+    p.add_argument("directory")
+    p.add_argument("--format", required=True, choices=("json", "c"))
+    p.add_argument("--out", required=True, help="JSON: the file; C: PATH, written as PATH.h and PATH.c")
+    p.add_argument("--prefix", default="gpff", help="C: prefix of the public names (default gpff)")
+    p.set_defaults(func=_guarded(_cmd_export))
     p = cs.add_parser("report", help="write an HTML report of the campaign so far")
     p.add_argument("directory")
     p.add_argument("--out", help="output folder (default DIR/report)")
