@@ -185,7 +185,7 @@ class PositionDependentFeedforward:
         return self.basis.axes
 
     @property
-    def bounds_of_domain(self) -> Array | None:
+    def operating_range(self) -> Array | None:
         """The domain (d, 2) in m, or None."""
         return None if self._domain is None else self._domain.copy()
 
@@ -241,8 +241,10 @@ class PositionDependentFeedforward:
 
     # ------------------------------------------------------------------ evaluation
     def _ts(self, reference: Reference, ts: float | None) -> float | None:
-        step = self.ts if ts is None else positive_scalar(ts, "ts")
-        if self.ts is not None and ts is not None and not np.isclose(step, self.ts, rtol=1e-9, atol=0.0):
+        if ts is None:
+            return self.ts
+        step = positive_scalar(ts, "ts")
+        if self.ts is not None and not np.isclose(step, self.ts, rtol=1e-9, atol=0.0):
             raise ValueError(f"ts = {ts} s differs from the sampling time {self.ts} s the parameters were learned at")
         return step
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,13 +23,19 @@ ESTIMATES = np.column_stack([0.157 + 1e-3 * POSITIONS, 3e-5 * np.cos(12 * POSITI
 TS = 1e-3
 
 
-@pytest.fixture
-def learned(tmp_path, campaign_config, gpff):
-    directory = tmp_path / "c"
-    assert gpff("campaign", "init", directory, "--config", campaign_config())[0] == 0
-    np.savez(tmp_path / "est.npz", positions=POSITIONS[:, None], estimates=ESTIMATES)
-    rc, _, err = gpff("campaign", "append", directory, tmp_path / "est.npz")
-    assert rc == 0, err
+@pytest.fixture(scope="module")
+def learned(tmp_path_factory):
+    """One campaign for the module: the commands tested here only read it."""
+    from gpff.cli import main
+
+    tmp = tmp_path_factory.mktemp("learned")
+    template = (Path(__file__).parent / "data" / "small-campaign.toml").read_text(encoding="utf-8")
+    machine = '\n[machine]\nkind = "beam"\nnoise_std = 1e-9\n'  # as the other campaign tests' template
+    (tmp / "campaign.toml").write_text(template + machine, encoding="utf-8")
+    directory = tmp / "c"
+    assert main(["campaign", "init", str(directory), "--config", str(tmp / "campaign.toml")]) == 0
+    np.savez(tmp / "est.npz", positions=POSITIONS[:, None], estimates=ESTIMATES)
+    assert main(["campaign", "append", str(directory), str(tmp / "est.npz")]) == 0
     return directory
 
 

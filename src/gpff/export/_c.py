@@ -141,8 +141,8 @@ class _Emitter:
                 "    return exp(-2.0 * (t * t));\n"
             )
         else:
-            a, ell = _f(node["alpha"]), _f(node["length_scale"])
-            tail = f"    return pow(1.0 + s / (2.0 * {a} * ({ell} * {ell})), -{a});\n"
+            alpha, scale = _f(node["alpha"]), _f(node["length_scale"])
+            tail = f"    return pow(1.0 + s / (2.0 * {alpha} * ({scale} * {scale})), -{alpha});\n"
         return f"{kc}\n{{\n{head}{tail}}}\n"
 
     def _reflective(self, node: Mapping[str, Any], dim: int, i: int, kc: str, kd: str) -> list[str]:

@@ -82,7 +82,7 @@ def build_document(feedforward: Any) -> dict[str, Any]:
             "a K_mfc(p) callable cannot be exported; fold the motor-constant ratio into the learned θ "
             "(as a campaign does) and export with k_mfc=None"
         )
-    domain = ff.bounds_of_domain
+    domain = ff.operating_range
     if domain is None:
         raise ExportError("the feedforward has no domain; give domain=[[low, high], ...] (m), C clamps to it")
     d = ff.dim

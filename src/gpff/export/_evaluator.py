@@ -7,7 +7,7 @@ relative in the tests) without scikit-learn's kernels: every kernel is evaluated
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +23,7 @@ Array = NDArray[np.float64]
 #: Query positions evaluated at once (bounds the temporaries: chunk × n_u × d doubles).
 _CHUNK = 32768
 
-_PSI = {"identity": lambda x: x, "sign": np.sign, "abs": np.abs}
+_PSI: dict[str, Callable[[float], float]] = {"identity": lambda x: x, "sign": np.sign, "abs": np.abs}
 
 
 class ExportedModel:
