@@ -24,6 +24,7 @@ _EXPORTS = {
     "SimulatedMachine": "gpff.machines",
     "FlexibleBeam": "gpff.machines.beam",
     "ParameterModel": "gpff.gp",
+    "PositionDependentFeedforward": "gpff.feedforward",
     "ReflectiveSymmetric": "gpff.kernels",
     "FoldedKernel": "gpff.kernels",
     "OnAxes": "gpff.kernels",

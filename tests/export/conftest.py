@@ -19,4 +19,3 @@ def all_kernel_models() -> dict[str, ParameterModel]:
     for name, kernel in extra_kernels().items():
         out[name] = fitted([kernel, skk.ConstantKernel(1.0) * skk.RBF(0.2)], mean=[0.5, "constant"])
     return out
-

@@ -194,6 +194,9 @@ def check_document(doc: Mapping[str, Any], where: str) -> None:
                 raise ExportError(f"basis.terms[{i}] uses an axis >= basis.n_axes = {n_axes}")
         if not isinstance(basis["time_shift"], (int, float)) or not math.isfinite(basis["time_shift"]):
             raise ExportError("basis.time_shift must be a finite number of seconds")
+        ts = doc["ts"]
+        if ts is not None and (isinstance(ts, bool) or not isinstance(ts, (int, float)) or not 0 < ts < math.inf):
+            raise ExportError(f"ts must be a positive number of seconds or null, got {ts!r}")
         _matrix(doc["k_mfc"]["values"], "k_mfc.values", (n_axes,))
         pa = doc["position_axes"]
         if not isinstance(pa, list) or len(pa) != n_axes or any(a is not None and not 0 <= a < d for a in pa):
