@@ -9,8 +9,6 @@ that ``gpff --help`` starts at once); :func:`run` imports it.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
 import time
 from contextlib import ExitStack
@@ -18,19 +16,12 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from gpff.cases._shared import positive_int as _positive_int
+from gpff.cases._shared import say as _say
+from gpff.cases._shared import write_json
 from gpff.cases.cs1.choices import KERNELS, QUICK_EVALUATION_STEP
 
 __all__ = ["add_parser", "run", "write_json"]
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
 
 
 def _non_negative_float(text: str) -> float:
@@ -85,21 +76,6 @@ def add_parser(subparsers: Any) -> None:
         "(default 0: the trial is the motion, as in the article)",
     )
     p.set_defaults(func=run)
-
-
-def write_json(data: Any, path: Path) -> None:
-    """Write strict JSON (NaN is rejected) via a temporary file, so a reader never sees half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        json.dump(data, fh, allow_nan=False, indent=1)
-    os.replace(tmp, path)
-
-
-def _say(text: str) -> None:
-    """A status line on a terminal (stderr); nothing otherwise."""
-    if sys.stderr.isatty():
-        print(text, file=sys.stderr, flush=True)
 
 
 def _evaluation_bar(total: int, stack: ExitStack) -> Any:

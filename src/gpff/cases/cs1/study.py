@@ -37,6 +37,7 @@ from threadpoolctl import threadpool_limits
 
 from gpff import __version__
 from gpff.campaign.config import CampaignConfig
+from gpff.cases._shared import jsonable
 from gpff.cases.cs1 import evaluation as ev
 from gpff.cases.cs1.campaigns import TrainingResult, kernel_spec, run_training_campaign, training_config
 from gpff.cases.cs1.claims import claim_numbers, judge
@@ -73,24 +74,6 @@ class CS1Result:
     metrics: dict[str, Any]
     sweep: SweepData
     kernels: dict[str, KernelStudy]
-
-
-def jsonable(value: Any) -> Any:
-    """Arrays → lists, NumPy scalars → Python, NaN → None (strict JSON), recursively."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, (np.bool_, bool)):
-        return bool(value)
-    if isinstance(value, (np.integer, int)):
-        return int(value)
-    if isinstance(value, (np.floating, float)):
-        x = float(value)
-        return x if math.isfinite(x) else None
-    return value
 
 
 def run_cs1(

@@ -1,0 +1,223 @@
+"""Run case study 2 end to end and collect its results as plain data (metrics.json; docs/cs2.md lists the keys).
+
+Positions in metrics.json are normalised, (x, y) ∈ [−1, 1]²; errors in m, θ in its units
+(kg, N s/m, kg s²); per-axis tables are ``{"x": [...], "y": [...]}`` over the test positions.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
+
+from gpff import __version__
+from gpff.cases._shared import jsonable
+from gpff.cases.cs2.choices import DESIGNS, PARAMETER_NAMES
+from gpff.cases.cs2.claims import claim_numbers, judge
+from gpff.cases.cs2.config import CS2Config
+from gpff.cases.cs2.evaluation import METHODS, PositionResult, _Setup, evaluate_positions, optimum_theta, run_theta
+from gpff.cases.cs2.training import Training, final_model, learn
+from gpff.cases.cs2.validation import gp_maps, kmfc_validation, ripple_peak_to_peak, y_variation_ratio
+from gpff.machines.wirebonder import kmfc
+
+__all__ = ["CS2Result", "run_cs2"]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class CS2Result:
+    """Outcome of :func:`run_cs2`: the configuration, metrics.json's content, and the raw results."""
+
+    config: CS2Config
+    metrics: dict[str, Any]
+    trainings: dict[str, Training]
+    positions: list[PositionResult]
+
+
+def _learn_one(config: CS2Config, driver: str) -> Training:
+    with threadpool_limits(limits=1, user_api="blas"):
+        return learn(config, driver)
+
+
+def learn_designs(config: CS2Config, jobs: int = 1) -> dict[str, Training]:
+    """Both designs' learning (:func:`~gpff.cases.cs2.training.learn`), in parallel processes when ``jobs`` > 1."""
+    if jobs == 1:
+        return {d: _learn_one(config, d) for d in DESIGNS}
+    with ProcessPoolExecutor(max_workers=min(int(jobs), len(DESIGNS))) as pool:
+        futures = {d: pool.submit(_learn_one, config, d) for d in DESIGNS}
+        return {d: f.result() for d, f in futures.items()}
+
+
+def run_cs2(config: CS2Config | None = None, jobs: int = 1, progress: Callable[[str], None] | None = None) -> CS2Result:
+    """Run CS2: both sequential-MI designs, the GPs, the evaluation at the test positions, the calibration, the claims.
+
+    Parameters
+    ----------
+    config
+        Study configuration; None: ``CS2Config()``, the article's set-up (docs/cs2.md).
+    jobs
+        Worker processes (the two designs' learning, the test positions); results do not depend on it.
+    progress
+        Called with the name of each phase as it starts.
+
+    Returns
+    -------
+    CS2Result
+    """
+    if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1:
+        raise ValueError(f"jobs must be a positive integer number of processes, got {jobs!r}")
+    config = CS2Config() if config is None else config
+    say = progress or (lambda _phase: None)
+    started = time.perf_counter()
+    say("learning (two sequential MI designs)")
+    trainings = learn_designs(config, jobs)
+    learned = time.perf_counter()
+    with threadpool_limits(limits=1, user_api="blas"):
+        models = {d: final_model(config, t) for d, t in trainings.items()}
+        main = trainings[config.default_design]
+        centre = main.estimates[0].mean(axis=0)
+        tests = config.test_positions_m
+        given = []
+        for p in tests:
+            row = {"position_independent": centre}
+            row.update({f"gp:{d}": m.predict(p.reshape(1, 2))[0] for d, m in models.items()})
+            given.append(row)
+    say(f"evaluation at {tests.shape[0]} test positions")
+    results = evaluate_positions(config, tests, given, jobs=jobs)
+    evaluated = time.perf_counter()
+    say("calibration and validation")
+    with threadpool_limits(limits=1, user_api="blas"):
+        setup = _Setup(config)
+        theta_c_opt = optimum_theta(config, np.zeros(2), setup)[0]
+        validation = kmfc_validation(config, models)
+        maps = gp_maps(config, models, (0, 2))
+        metrics = _metrics(config, trainings, results, theta_c_opt, validation, maps)
+        metrics["time_domain"] = _time_domain(config, setup, results, models[config.default_design], metrics)
+    validated = time.perf_counter()
+    metrics["runtime_s"] = validated - started
+    metrics["timings_s"] = {
+        "learning": learned - started,
+        "evaluation": evaluated - learned,
+        "validation": validated - evaluated,
+        "jobs": int(jobs),
+    }
+    plain = jsonable(metrics)
+    plain["claims"] = jsonable(claim_numbers(plain))
+    plain["claims"].update(jsonable(judge(plain)))
+    return CS2Result(config, plain, trainings, results)
+
+
+def _table(results: list[PositionResult], field: str, method: str) -> dict[str, Array]:
+    values = np.array([getattr(r, field)[method] for r in results])  # (n, 2)
+    return {"x": values[:, 0], "y": values[:, 1]}
+
+
+def _metrics(
+    config: CS2Config,
+    trainings: dict[str, Training],
+    results: list[PositionResult],
+    theta_c_opt: Array,
+    validation: dict[str, Any],
+    maps: dict[str, Any],
+) -> dict[str, Any]:
+    default = config.default_design
+    main = trainings[default]
+    ptp = ripple_peak_to_peak(config, theta_c_opt)
+    fields = {
+        "error_2norm": "measured_2norm",
+        "error_2norm_noise_free": "noise_free_2norm",
+        "error_peak": "measured_peak",
+        "error_peak_noise_free": "noise_free_peak",
+    }
+
+    def name(method: str, design: str = default) -> str:
+        return f"gp:{design}" if method == "gp" else method
+
+    out: dict[str, Any] = {
+        "training_positions": main.positions,
+        "training_positions_by_design": {d: t.positions for d, t in trainings.items()},
+        "test_positions": np.array(config.test_positions),
+        **{key: {m: _table(results, f, name(m)) for m in METHODS} for key, f in fields.items()},
+    }
+    optimum = np.array([r.theta["optimum"] for r in results])
+    out["theta"] = {m: np.array([r.theta[name(m)] for r in results]) for m in METHODS}
+    out["theta_names"] = list(PARAMETER_NAMES)
+    out["ripple_peak_to_peak"] = ptp
+    out["parameter_error_rel"] = {m: np.abs(out["theta"][m] - optimum) / ptp for m in METHODS}
+    local = out["theta"]["local_ilcbf"]
+    out["by_design"] = {}
+    for d in trainings:
+        theta = np.array([r.theta[f"gp:{d}"] for r in results])
+        out["by_design"][d] = {
+            **{key: _table(results, f, f"gp:{d}") for key, f in fields.items()},
+            "theta": theta,
+            "parameter_error_rel": np.abs(theta - optimum) / ptp,
+            "interpolation_error_rel": np.abs(theta - local) / ptp,
+        }
+    k = kmfc(config.test_positions_m, config.twin)
+    out["kmfc_change_at_test"] = k / kmfc(np.zeros(2), config.twin)[None, :] - 1.0
+    out["optimum_check"] = np.array([r.optimum_check for r in results])
+    out["local_ilcbf_trial_2norm"] = np.array([r.local_error_2norm for r in results])
+    out["kmfc_validation"] = validation
+    out["gp_maps"] = maps
+    out["gp_x_y_variation_ratio"] = y_variation_ratio(maps[default]["0"]["mean"])
+    centre = main
+    out["ilc_center"] = {
+        "position": centre.positions[0],
+        "error_2norm": {"x": centre.error_2norm[0, :, 0], "y": centre.error_2norm[0, :, 1]},
+        "theta": centre.theta[0, 1:],
+        "theta_names": list(PARAMETER_NAMES),
+    }
+    out["designs"] = {
+        d: {
+            "parameters": list(t.parameters),
+            "positions": t.positions,
+            "gains_nats": t.gains,
+            "hyperparameters": t.hyperparameters,
+            "decision_hyperparameters": t.decision_hyperparameters,
+            "warnings": list(t.warnings),
+            "training_error_2norm_last": t.error_2norm[:, -1, :],
+        }
+        for d, t in trainings.items()
+    }
+    out["reference"] = {"n_samples": int(_Setup(config).reference.shape[0]), "ts_s": config.twin.ts}
+    out["config"] = config.describe()
+    out["seed"] = config.seed
+    out["gpff_version"] = __version__
+    return out
+
+
+def _time_domain(
+    config: CS2Config, setup: _Setup, results: list[PositionResult], model: Any, metrics: dict[str, Any]
+) -> dict[str, Any]:
+    """Noise-free errors over time at the test position with the largest measured gain, with GP mean ± σ."""
+    pi = np.column_stack([metrics["error_2norm"]["position_independent"][a] for a in ("x", "y")])
+    gp = np.column_stack([metrics["error_2norm"]["gp"][a] for a in ("x", "y")])
+    gain = np.mean(pi / gp, axis=1)
+    i = int(np.argmax(gain))
+    r = results[i]
+    p = r.position_m.reshape(1, 2)
+    mean, std = model.predict(p, return_std=True)
+    errors = {m: r.noise_free_error[f"gp:{config.default_design}" if m == "gp" else m] for m in METHODS}
+    band = {}
+    for label, sign in (("plus_sigma", 1.0), ("minus_sigma", -1.0)):
+        theta = mean[0] + sign * std[0]
+        band[label] = run_theta(setup.noise_free, r.position_m, setup.reference, setup.psi, theta, 1)[0]
+    n = setup.reference.shape[0]
+    return {
+        "index": i,
+        "position": np.array(config.test_positions[i]),
+        "gain": gain,
+        "time_s": np.arange(n) * config.twin.ts,
+        "error": {m: {"x": e[:, 0], "y": e[:, 1]} for m, e in errors.items()},
+        "gp_band": {k: {"x": e[:, 0], "y": e[:, 1]} for k, e in band.items()},
+        "gp_theta_mean": mean[0],
+        "gp_theta_std": std[0],
+    }
