@@ -20,5 +20,6 @@ __all__ = ["COMMANDS"]
 #: ``gpff`` subcommand → module with ``add_parser(subparsers)`` and ``run(args)``, in the order of ``gpff --help``.
 COMMANDS: dict[str, str] = {
     "cs1": "gpff.cases.cs1.command",
+    "cs2": "gpff.cases.cs2.command",
     "demo": "gpff.cases.demo.command",
 }

@@ -7,15 +7,18 @@ At a test position p the methods are parameter vectors of the eq. (37) basis:
   default design's);
 * ``local_ilcbf``: ILCBF run at p with the same nominal model and trials, its estimate taken as the
   GP data are (mean of θ after the data trials);
-* ``optimum``: the basis's closed-form best with the true plant frozen at p,
-  ``θ* = argmin_θ ‖S r − SGΨ θ‖`` over both axes (least squares on the frozen loop,
-  :meth:`gpff.machines.wirebonder.WirebonderTwin.frozen_loop`).
+* ``optimum``: the basis's best with the true plant at p. Its closed form
+  ``θ*₀ = argmin_θ ‖S r − SGΨ θ‖`` over both axes (least squares on the loop frozen at p,
+  :meth:`gpff.machines.wirebonder.WirebonderTwin.frozen_loop`) leaves out what the linearisation
+  does not hold — the Coulomb friction and the ripple during the move — and measured 19–24 %
+  above the best of the basis on the noise-free twin, so it is refined by :data:`OPTIMUM_STEPS`
+  Gauss–Newton steps on the noise-free twin, ``θ ← θ + J⁺ e(θ)`` with the frozen loop's J = SGΨ
+  (``optimum_closed_form`` keeps θ*₀; ``optimum_refinement`` the error 2-norm through the steps,
+  whose last ratio shows the refinement has converged).
 
 Each θ is run ``eval_trials`` times on the noisy twin (the experiment: measurement noise and
 trial-varying disturbances; every method at p sees the same draws, seeded for evaluation at p) and
 once on the noise-free twin (diagnosis; the twin's ripple during the move and its friction stay).
-The optimum is checked against the noise-free twin: one Gauss–Newton step from θ* with the frozen
-loop's J (``optimum_check``) should gain little if θ* is near the best the basis achieves there.
 
 Positions are independent and seeded by themselves, so they may run in worker processes; BLAS runs
 single-threaded, and the results do not depend on the number of jobs.
@@ -43,6 +46,8 @@ Array = NDArray[np.float64]
 
 #: Methods of metrics.json's error tables, in display order.
 METHODS = ("position_independent", "gp", "local_ilcbf", "optimum")
+#: Gauss–Newton steps that refine the closed-form optimum on the noise-free twin.
+OPTIMUM_STEPS = 6
 
 
 @dataclass(frozen=True)
@@ -64,8 +69,8 @@ class PositionResult:
         Method → (N, 2), the noise-free error over time, m.
     local_error_2norm : ndarray, shape (n_trials, 2)
         Measured error 2-norm of every local ILCBF trial per axis, m.
-    optimum_check : float
-        Noise-free error 2-norm (both axes) after one Gauss–Newton step from θ*, over that at θ*.
+    optimum_refinement : ndarray, shape (OPTIMUM_STEPS + 1,)
+        Noise-free error 2-norm (both axes) from the closed-form θ*₀ through the refinement steps, m.
     """
 
     position_m: Array
@@ -77,7 +82,7 @@ class PositionResult:
     noise_free_peak: dict[str, Array]
     noise_free_error: dict[str, Array]
     local_error_2norm: Array
-    optimum_check: float
+    optimum_refinement: Array
 
 
 class _Setup:
@@ -116,10 +121,18 @@ def _one_position(setup: _Setup, position_m: Array, given: Mapping[str, Array]) 
     config = setup.config
     first, last = config.data_trials
     history = run_ilc(config, setup.template, position_m)
-    optimum, _, j = optimum_theta(config, position_m, setup)
+    closed, _, j = optimum_theta(config, position_m, setup)
+    pinv = np.linalg.pinv(j.reshape(-1, j.shape[-1]))
+    optimum, path = closed, []
+    for step in range(OPTIMUM_STEPS + 1):
+        clean = run_theta(setup.noise_free, position_m, setup.reference, setup.psi, optimum, 1)[0]
+        path.append(float(np.linalg.norm(clean)))
+        if step < OPTIMUM_STEPS:
+            optimum = optimum + pinv @ clean.reshape(-1)
     thetas = {**{k: np.asarray(v, dtype=float) for k, v in given.items()}}
     thetas["local_ilcbf"] = history.estimates(first, last).mean(axis=0)
     thetas["optimum"] = optimum
+    thetas["optimum_closed_form"] = closed
     seed = position_seed(config.seed, config.twin.to_normalised(position_m), EVALUATE)
     m2, mp, mt, n2, npk, ne = {}, {}, {}, {}, {}, {}
     for name, theta in thetas.items():
@@ -131,11 +144,8 @@ def _one_position(setup: _Setup, position_m: Array, given: Mapping[str, Array]) 
         mp[name] = np.max(np.abs(errors), axis=1).mean(axis=0)
         clean = run_theta(setup.noise_free, position_m, setup.reference, setup.psi, theta, 1)[0]
         ne[name], n2[name], npk[name] = clean, np.linalg.norm(clean, axis=0), np.max(np.abs(clean), axis=0)
-    step = scipy.linalg.lstsq(j.reshape(-1, j.shape[-1]), ne["optimum"].reshape(-1), lapack_driver="gelsd")[0]
-    refined = run_theta(setup.noise_free, position_m, setup.reference, setup.psi, optimum + step, 1)[0]
-    check = float(np.linalg.norm(refined) / np.linalg.norm(ne["optimum"]))
     local = np.linalg.norm(history.errors, axis=1)
-    return PositionResult(position_m, thetas, m2, mp, mt, n2, npk, ne, local, check)
+    return PositionResult(position_m, thetas, m2, mp, mt, n2, npk, ne, local, np.array(path))
 
 
 def _chunk(config: CS2Config, positions: Array, given: list[dict[str, Array]]) -> list[PositionResult]:

@@ -163,7 +163,9 @@ def _metrics(
         }
     k = kmfc(config.test_positions_m, config.twin)
     out["kmfc_change_at_test"] = k / kmfc(np.zeros(2), config.twin)[None, :] - 1.0
-    out["optimum_check"] = np.array([r.optimum_check for r in results])
+    out["optimum_refinement"] = np.array([r.optimum_refinement for r in results])
+    out["theta_optimum_closed_form"] = np.array([r.theta["optimum_closed_form"] for r in results])
+    out["error_2norm_noise_free_optimum_closed_form"] = _table(results, "noise_free_2norm", "optimum_closed_form")
     out["local_ilcbf_trial_2norm"] = np.array([r.local_error_2norm for r in results])
     out["kmfc_validation"] = validation
     out["gp_maps"] = maps
