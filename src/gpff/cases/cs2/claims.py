@@ -95,7 +95,10 @@ def compare_designs(metrics: Mapping[str, Any], t: ClaimThresholds = THRESHOLDS)
     reproduces what ILCBF learns at the test positions (no evaluation noise, no ILC bias). A single-parameter
     driver that under-samples the other axis' ripple shows it as a large score on that axis.
     """
-    scores, per_axis, measured, noise_free = {}, {}, {}, {}
+    scores: dict[str, float] = {}
+    per_axis: dict[str, dict[str, float]] = {}
+    measured: dict[str, dict[str, float]] = {}
+    noise_free: dict[str, dict[str, float]] = {}
     for name, d in metrics["by_design"].items():
         err = np.asarray(d["interpolation_error_rel"], dtype=float)
         per_axis[name] = {a: float(np.mean(err[:, c])) for a, c in ACCELERATION.items()}
@@ -171,9 +174,9 @@ def claim_numbers(metrics: Mapping[str, Any], t: ClaimThresholds = THRESHOLDS) -
             "y": peak_factor[:, 1],
             "max": float(np.max(peak_factor)),
         },
-        "gp_x_correlation_with_calibration": float(kv["gp_vs_calibrated"]),
-        "gp_x_y_variation_ratio": float(metrics["gp_x_y_variation_ratio"]),
-        "calibration_correlation_with_true": float(kv["calibrated_vs_true"]),
+        "gp_x_correlation_with_calibration": kv["gp_vs_calibrated"],  # None: a flat GP (no shape)
+        "gp_x_y_variation_ratio": metrics["gp_x_y_variation_ratio"],
+        "calibration_correlation_with_true": kv["calibrated_vs_true"],
         "calibration_bias": float(metrics["kmfc_validation"]["bias"]),
         "design_comparison": compare_designs(metrics, t),
     }
@@ -197,17 +200,23 @@ def judge(metrics: Mapping[str, Any], thresholds: ClaimThresholds = THRESHOLDS) 
     verdicts = {
         "ilc_center_converges": bool(c["ilc_center_converged_trial"] <= t.converged_by_trial),
         "ilc_center_parameters_scatter": bool(np.all(scatter[[0, 2]] > 0.0)),
-        "gp_x_shows_calibrated_ripple": bool(abs(c["gp_x_correlation_with_calibration"]) >= t.gp_x_correlation_min),
-        "gp_x_hardly_varies_along_y": bool(c["gp_x_y_variation_ratio"] <= t.y_variation_max),
+        "gp_x_shows_calibrated_ripple": _at_least(c["gp_x_correlation_with_calibration"], t.gp_x_correlation_min),
+        "gp_x_hardly_varies_along_y": c["gp_x_y_variation_ratio"] is not None
+        and bool(c["gp_x_y_variation_ratio"] <= t.y_variation_max),
         "gp_within_local_ilcbf": bool(g["max"] <= 1.0 + tol and g["min"] >= 1.0 - tol),
         "gp_clearly_better_where_ripple_differs": None
         if differs_min is None
         else bool(differs_min >= t.clearly_better_factor),
         "same_ripple_phase_gains_little": None if same_max is None else bool(same_max < t.clearly_better_factor),
         "peak_error_factor_2_somewhere": bool(c["peak_factor_vs_position_independent"]["max"] > t.peak_factor_min),
-        "calibration_matches_true_constant": bool(
-            abs(c["calibration_correlation_with_true"]) >= t.calibration_correlation_min
+        "calibration_matches_true_constant": _at_least(
+            c["calibration_correlation_with_true"], t.calibration_correlation_min
         ),
         "default_design_is_the_better": bool(dc["tie"] or dc["better"] == dc["default"]),
     }
     return {"thresholds": dataclasses.asdict(t), "verdicts": verdicts}
+
+
+def _at_least(correlation: float | None, threshold: float) -> bool:
+    """|correlation| >= threshold; a flat curve (None in JSON: no correlation) fails."""
+    return correlation is not None and bool(abs(correlation) >= threshold)

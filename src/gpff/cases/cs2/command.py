@@ -65,8 +65,6 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file; give a folder for metrics.json, report.html and figures/")
-    if isinstance(args.seed, bool) or args.seed < 0:
-        raise ValueError(f"--seed must be a non-negative integer, got {args.seed}")
     config = CS2Config(seed=args.seed)
     if args.design is not None:
         config = replace(config, default_design=args.design)
@@ -89,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     )
     print(
         f"  GP / local ILCBF (measured): {g['min']:.3f}..{g['max']:.3f}; x-acceleration GP vs calibrated K_x: "
-        f"correlation {c['gp_x_correlation_with_calibration']:.4f}"
+        f"correlation {c['gp_x_correlation_with_calibration']}"
     )
     dc = c["design_comparison"]
     print(

@@ -40,6 +40,7 @@ __all__ = [
     "EVALUATE",
     "LEARN",
     "Training",
+    "decide",
     "domain_section",
     "final_model",
     "gp_section",
@@ -145,7 +146,7 @@ def gp_section(config: CS2Config) -> GPConfig:
         optimize=True,
         min_positions_to_fit=config.min_positions_to_fit,
         n_restarts=config.gp_restarts,
-        mean=config.gp_mean,
+        mean="constant" if config.gp_mean == "constant" else "zero",
     )
 
 
@@ -185,6 +186,39 @@ def run_ilc(config: CS2Config, template: WirebonderTwin, position_m: Array) -> I
     return ilc.run(seeded_twin(template, seed), position_m, reference)
 
 
+def decide(
+    config: CS2Config, driver: str, candidates: Array, positions: Array, estimates: Array
+) -> tuple[int, float, Array, dict[str, Any]]:
+    """One sequential MI decision: the GPs fitted on the data so far, then the driver's greedy step.
+
+    Parameters
+    ----------
+    config
+        The study configuration.
+    driver
+        A design driver (:data:`~gpff.cases.cs2.choices.DESIGN_PARAMETERS` names its GPs).
+    candidates : ndarray, shape (n̄, 2)
+        Candidate positions, m.
+    positions, estimates : ndarray, shapes (K, 2) and (K, nθ)
+        The GP data so far (m; θ's units).
+
+    Returns
+    -------
+    index : int
+        The pick among ``candidates``.
+    gain : float
+        Its information gain ½ ln δ summed over the driver's GPs, nats.
+    deltas : ndarray, shape (n̄,)
+        δ(p) over the candidates (the product over the driver's GPs; NaN at measured ones).
+    hyperparameters : dict
+        The hyperparameters used (:func:`gpff.campaign.decisions.hyperparameters`).
+    """
+    model = parameter_model(config, positions, estimates)
+    res = sequential_step(model, candidates, positions, list(DESIGN_PARAMETERS[driver]), atol=POSITION_ATOL)
+    used = hyperparameters(model, estimates.shape[1])
+    return int(res.new_indices[0]), float(res.gains[0]), np.asarray(res.deltas[0], dtype=float), used
+
+
 def learn(config: CS2Config, driver: str, twin: WirebonderTwin | None = None) -> Training:
     """Learn with sequential MI driven by ``driver``'s GP(s): ``n_positions`` positions from ``start``.
 
@@ -222,12 +256,11 @@ def learn(config: CS2Config, driver: str, twin: WirebonderTwin | None = None) ->
             if step == 0:
                 position = np.asarray(config.start_m, dtype=float)
             else:
-                model = parameter_model(config, x, y)
-                res = sequential_step(model, candidates, x, list(params), atol=POSITION_ATOL)
-                position = candidates[int(res.new_indices[0])].copy()
-                gains.append(float(res.gains[0]))
-                deltas.append(np.asarray(res.deltas[0], dtype=float))
-                decided.append(hyperparameters(model, y.shape[1]))
+                index, gain, delta, used = decide(config, driver, candidates, x, y)
+                position = candidates[index].copy()
+                gains.append(gain)
+                deltas.append(delta)
+                decided.append(used)
             history = run_ilc(config, template, position)
             positions.append(position)
             histories.append(history)

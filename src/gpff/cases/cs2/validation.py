@@ -29,9 +29,10 @@ FINE_POINTS = 201
 
 
 def correlation(a: Array, b: Array) -> float:
-    """Pearson correlation of two curves (their normalised shapes: offset and scale removed)."""
+    """Pearson correlation of two curves (their normalised shapes: offset and scale removed); NaN if one is flat."""
     u, v = (np.asarray(c, dtype=float) - np.mean(c) for c in (a, b))
-    return float(u @ v / np.sqrt((u @ u) * (v @ v)))
+    scale = float(np.sqrt((u @ u) * (v @ v)))
+    return float(u @ v) / scale if scale > 0.0 else float("nan")  # NaN: a flat curve has no shape
 
 
 def kmfc_validation(config: CS2Config, models: dict[str, ParameterModel]) -> dict[str, Any]:

@@ -33,3 +33,8 @@ def _pos(p: Sequence[float]) -> str:
 
 def _list(values: Sequence[float], fmt: str = ".3g") -> str:
     return ", ".join(f"{v:{fmt}}" for v in values)
+
+
+def _num(value: float | None, fmt: str = ".4f") -> str:
+    """A number, or "—" for None (NaN in metrics.json)."""
+    return "—" if value is None else f"{value:{fmt}}"

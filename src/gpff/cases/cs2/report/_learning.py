@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from gpff.cases.cs2 import figures as figs
-from gpff.cases.cs2.report._common import SECTIONS, _list, _pos
+from gpff.cases.cs2.report._common import SECTIONS, _list, _num, _pos
 from gpff.report.html import HtmlReport
 
 
@@ -129,9 +129,9 @@ def _calibration(r: HtmlReport, m: Mapping[str, Any]) -> None:
     c = kv["correlation"]
     r.paragraph(
         f"Calibration with {len(kv['x'])} segments along y = 0: correlation with the true K_x "
-        f"{c['calibrated_vs_true']:.4f}, bias {100 * kv['bias']:+.3f} %, largest error {100 * kv['max_abs_error_rel']:.3f} %. "
-        f"The GP mean (default design) correlates with the calibrated K_x by {c['gp_vs_calibrated']:.4f} (with the true "
-        f"1/K_x by {c['gp_vs_inverse_true']:.4f}); per design: "
-        + ", ".join(f"{k} {v:.4f}" for k, v in c["gp_vs_calibrated_by_design"].items())
+        f"{_num(c['calibrated_vs_true'])}, bias {100 * kv['bias']:+.3f} %, largest error {100 * kv['max_abs_error_rel']:.3f} %. "
+        f"The GP mean (default design) correlates with the calibrated K_x by {_num(c['gp_vs_calibrated'])} (with the true "
+        f"1/K_x by {_num(c['gp_vs_inverse_true'])}); per design: "
+        + ", ".join(f"{k} {_num(v)}" for k, v in c["gp_vs_calibrated_by_design"].items())
         + "."
     )

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from gpff.cases.cs2.report._common import SECTIONS, _list, _yes
+from gpff.cases.cs2.report._common import SECTIONS, _list, _num, _yes
 from gpff.report.html import HtmlReport
 
 
@@ -32,12 +32,12 @@ def _summary(r: HtmlReport, m: Mapping[str, Any]) -> None:
         [
             "the GP of the x acceleration parameter has the calibrated K_x's shape along y = 0 "
             f"(|correlation| ≥ {t['gp_x_correlation_min']:g}; it goes as 1/K, so negative)",
-            f"correlation {c['gp_x_correlation_with_calibration']:.4f}",
+            f"correlation {_num(c['gp_x_correlation_with_calibration'])}",
             _yes(v["gp_x_shows_calibrated_ripple"]),
         ],
         [
             f"... and hardly varies along y (variation along y ≤ {t['y_variation_max']:g} of that along x)",
-            f"ratio {c['gp_x_y_variation_ratio']:.3g}",
+            f"ratio {_num(c['gp_x_y_variation_ratio'], '.3g')}",
             _yes(v["gp_x_hardly_varies_along_y"]),
         ],
         [
@@ -64,7 +64,7 @@ def _summary(r: HtmlReport, m: Mapping[str, Any]) -> None:
         ],
         [
             f"the traditional calibration follows the true K_x (|correlation| ≥ {t['calibration_correlation_min']:g})",
-            f"correlation {c['calibration_correlation_with_true']:.4f}, bias {100 * c['calibration_bias']:+.3f} %",
+            f"correlation {_num(c['calibration_correlation_with_true'])}, bias {100 * c['calibration_bias']:+.3f} %",
             _yes(v["calibration_matches_true_constant"]),
         ],
         [
