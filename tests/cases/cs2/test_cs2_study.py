@@ -42,6 +42,14 @@ def test_metrics_hold_the_documented_keys_and_shapes(small_result, small_config)
 
 def test_the_study_is_consistent(small_result, small_config):
     m, t = small_result.metrics, small_result.trainings
+    n, trials = small_config.n_positions, small_config.n_trials
+    first, last = small_config.data_trials
+    for training in t.values():  # the shapes learn() documents (the campaign engine must give the same)
+        assert training.estimates.shape == (n, last - first + 1, 5)
+        assert training.theta.shape == (n, trials + 1, 5) and training.error_2norm.shape == (n, trials, 2)
+        assert training.gains.shape == (n - 1,) and training.deltas.shape == (n - 1, small_config.grid_points**2)
+        assert len(training.decision_hyperparameters) == n - 1 and len(training.hyperparameters) == 5
+        np.testing.assert_array_equal(training.estimates, training.theta[:, first : last + 1])
     # both designs start at the centre with the same seeded trials: the same centre estimate
     np.testing.assert_array_equal(t["joint"].estimates[0], t["y_acceleration"].estimates[0])
     np.testing.assert_allclose(m["theta"]["position_independent"][0], t["joint"].estimates[0].mean(axis=0))

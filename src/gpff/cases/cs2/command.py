@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     )
     print(
         f"  GP / local ILCBF (measured): {g['min']:.3f}..{g['max']:.3f}; x-acceleration GP vs calibrated K_x: "
-        f"correlation {c['gp_x_correlation_with_calibration']}"
+        f"correlation {_number(c['gp_x_correlation_with_calibration'])}"
     )
     dc = c["design_comparison"]
     print(
@@ -96,3 +96,7 @@ def run(args: argparse.Namespace) -> int:
     print("  claims: " + ", ".join(f"{k} {'yes' if x else ('no case' if x is None else 'NO')}" for k, x in v.items()))
     print(f"  study {result.metrics['runtime_s']:.1f} s, total {time.perf_counter() - start:.1f} s", file=sys.stdout)
     return 0
+
+
+def _number(value: float | None) -> str:
+    return "none (a flat GP)" if value is None else f"{value:.4f}"
