@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +54,25 @@ def add_parser(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
+_UNITS = {"learning": "position", "evaluation": "test position", "validation": "step"}
+
+
+def _bars(stack: ExitStack) -> Any:
+    """A ``progress(phase, done, total)`` callback drawing one bar per phase (terminal only, gpff.progress)."""
+    from gpff.progress import ProgressBar
+
+    bars: dict[str, ProgressBar] = {}
+
+    def progress(phase: str, done: int, total: int) -> None:
+        if phase not in bars:
+            for bar in bars.values():
+                bar.close()
+            bars[phase] = stack.enter_context(ProgressBar(total, unit=_UNITS.get(phase, "step"), desc=phase))
+        bars[phase].update_to(done)
+
+    return progress
+
+
 def run(args: argparse.Namespace) -> int:
     """Run CS2 with the parsed options; returns the exit status."""
     from dataclasses import replace
@@ -71,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
     if args.quick:
         config = config.quick()
     say(f"gpff cs2: {config.n_positions} positions per design, {config.n_trials} trials each ({args.jobs} job(s))")
-    result = run_cs2(config, jobs=args.jobs, progress=lambda phase: say(f"gpff cs2: {phase}"))
+    with ExitStack() as bars:
+        result = run_cs2(config, jobs=args.jobs, progress=_bars(bars))
     say("gpff cs2: rendering the report")
     rendering = time.perf_counter()
     page = write_cs2_report(result.metrics, out)

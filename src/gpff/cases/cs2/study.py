@@ -41,21 +41,41 @@ class CS2Result:
     positions: list[PositionResult]
 
 
-def _learn_one(config: CS2Config, driver: str) -> Training:
+#: ``progress(phase, done, total)``: the phase's name and how far it is.
+Progress = Callable[[str, int, int], None]
+
+
+def _learn_one(config: CS2Config, driver: str, progress: Callable[[int], None] | None = None) -> Training:
     with threadpool_limits(limits=1, user_api="blas"):
-        return learn(config, driver)
+        return learn(config, driver, progress=progress)
 
 
-def learn_designs(config: CS2Config, jobs: int = 1) -> dict[str, Training]:
-    """Both designs' learning (:func:`~gpff.cases.cs2.training.learn`), in parallel processes when ``jobs`` > 1."""
+def learn_designs(config: CS2Config, jobs: int = 1, progress: Progress | None = None) -> dict[str, Training]:
+    """Both designs' learning (:func:`~gpff.cases.cs2.training.learn`), in parallel processes when ``jobs`` > 1.
+
+    ``progress("learning", done, total)`` counts positions (per position with one job, per design with more).
+    """
+    report = progress or (lambda _phase, _done, _total: None)
+    n, total = config.n_positions, config.n_positions * len(DESIGNS)
+    out: dict[str, Training] = {}
     if jobs == 1:
-        return {d: _learn_one(config, d) for d in DESIGNS}
+        for k, d in enumerate(DESIGNS):
+            offset = k * n
+
+            def count(done: int, offset: int = offset) -> None:
+                report("learning", offset + done, total)
+
+            out[d] = _learn_one(config, d, count)
+        return out
     with ProcessPoolExecutor(max_workers=min(int(jobs), len(DESIGNS))) as pool:
         futures = {d: pool.submit(_learn_one, config, d) for d in DESIGNS}
-        return {d: f.result() for d, f in futures.items()}
+        for d, f in futures.items():
+            out[d] = f.result()
+            report("learning", n * len(out), total)
+    return out
 
 
-def run_cs2(config: CS2Config | None = None, jobs: int = 1, progress: Callable[[str], None] | None = None) -> CS2Result:
+def run_cs2(config: CS2Config | None = None, jobs: int = 1, progress: Progress | None = None) -> CS2Result:
     """Run CS2: both sequential-MI designs, the GPs, the evaluation at the test positions, the calibration, the claims.
 
     Parameters
@@ -65,7 +85,8 @@ def run_cs2(config: CS2Config | None = None, jobs: int = 1, progress: Callable[[
     jobs
         Worker processes (the two designs' learning, the test positions); results do not depend on it.
     progress
-        Called with the name of each phase as it starts.
+        ``progress(phase, done, total)``: ``"learning"`` (positions of both designs), ``"evaluation"``
+        (test positions), ``"validation"`` (0 of 1, then 1).
 
     Returns
     -------
@@ -74,10 +95,9 @@ def run_cs2(config: CS2Config | None = None, jobs: int = 1, progress: Callable[[
     if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1:
         raise ValueError(f"jobs must be a positive integer number of processes, got {jobs!r}")
     config = CS2Config() if config is None else config
-    say = progress or (lambda _phase: None)
+    say = progress or (lambda _phase, _done, _total: None)
     started = time.perf_counter()
-    say("learning (two sequential MI designs)")
-    trainings = learn_designs(config, jobs)
+    trainings = learn_designs(config, jobs, say)
     learned = time.perf_counter()
     with threadpool_limits(limits=1, user_api="blas"):
         models = {d: final_model(config, t) for d, t in trainings.items()}
@@ -89,21 +109,30 @@ def run_cs2(config: CS2Config | None = None, jobs: int = 1, progress: Callable[[
             row = {"position_independent": centre}
             row.update({f"gp:{d}": m.predict(p.reshape(1, 2))[0] for d, m in models.items()})
             given.append(row)
-    say(f"evaluation at {tests.shape[0]} test positions")
-    results = evaluate_positions(config, tests, given, jobs=jobs)
+    n_tests = tests.shape[0]
+    say("evaluation", 0, n_tests)
+    results = evaluate_positions(
+        config, tests, given, jobs=jobs, progress=lambda done: say("evaluation", done, n_tests)
+    )
     evaluated = time.perf_counter()
-    say("calibration and validation")
+    say("validation", 0, 1)
     with threadpool_limits(limits=1, user_api="blas"):
         setup = _Setup(config)
         theta_c_opt = optimum_theta(config, np.zeros(2), setup)[0]
         validation = kmfc_validation(config, models)
         maps = gp_maps(config, models, (0, 2))
-        metrics = _metrics(config, trainings, results, theta_c_opt, validation, maps)
+        stds = {d: m.predict(tests, return_std=True)[1] for d, m in models.items()}
+        metrics = _metrics(config, trainings, results, theta_c_opt, validation, maps, stds)
         metrics["time_domain"] = _time_domain(config, setup, results, models[config.default_design], metrics)
     validated = time.perf_counter()
+    say("validation", 1, 1)
     metrics["runtime_s"] = validated - started
+    inside = {k: sum(t.timings_s.get(k, 0.0) for t in trainings.values()) for k in ("trials", "gp_fits", "design")}
     metrics["timings_s"] = {
         "learning": learned - started,
+        "learning_trials": inside["trials"],
+        "learning_gp_fits": inside["gp_fits"],
+        "design": inside["design"],
         "evaluation": evaluated - learned,
         "validation": validated - evaluated,
         "jobs": int(jobs),
@@ -126,6 +155,7 @@ def _metrics(
     theta_c_opt: Array,
     validation: dict[str, Any],
     maps: dict[str, Any],
+    stds: dict[str, Array],
 ) -> dict[str, Any]:
     default = config.default_design
     main = trainings[default]
@@ -160,6 +190,8 @@ def _metrics(
             "theta": theta,
             "parameter_error_rel": np.abs(theta - optimum) / ptp,
             "interpolation_error_rel": np.abs(theta - local) / ptp,
+            "gp_std_rel": stds[d] / ptp,
+            "interpolation_error_in_std": np.abs(theta - local) / stds[d],
         }
     k = kmfc(config.test_positions_m, config.twin)
     out["kmfc_change_at_test"] = k / kmfc(np.zeros(2), config.twin)[None, :] - 1.0

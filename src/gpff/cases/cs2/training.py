@@ -18,7 +18,9 @@ local ILCBF run at a training position reproduces its training run.
 
 from __future__ import annotations
 
+import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -88,6 +90,9 @@ class Training:
         Those of the GPs fitted on all n positions (per parameter, ``ParameterModel.hyperparameters_``).
     warnings : tuple of str
         Warnings raised by the fits and designs, each once.
+    timings_s : dict
+        Where the time went, s: ``trials`` (the ILC runs on the twin), ``gp_fits`` (the GP fits before
+        every decision and the final one), ``design`` (the MI steps).
     """
 
     driver: str
@@ -102,6 +107,7 @@ class Training:
     decision_hyperparameters: list[dict[str, Any]] = field(default_factory=list)
     hyperparameters: list[dict[str, Any]] = field(default_factory=list)
     warnings: tuple[str, ...] = ()
+    timings_s: dict[str, float] = field(default_factory=dict)
 
     def data(self) -> tuple[Array, Array]:
         """GP data: positions (n·k, 2) m and estimates (n·k, nθ), position after position."""
@@ -187,7 +193,12 @@ def run_ilc(config: CS2Config, template: WirebonderTwin, position_m: Array) -> I
 
 
 def decide(
-    config: CS2Config, driver: str, candidates: Array, positions: Array, estimates: Array
+    config: CS2Config,
+    driver: str,
+    candidates: Array,
+    positions: Array,
+    estimates: Array,
+    timings: dict[str, float] | None = None,
 ) -> tuple[int, float, Array, dict[str, Any]]:
     """One sequential MI decision: the GPs fitted on the data so far, then the driver's greedy step.
 
@@ -201,6 +212,8 @@ def decide(
         Candidate positions, m.
     positions, estimates : ndarray, shapes (K, 2) and (K, nθ)
         The GP data so far (m; θ's units).
+    timings : dict, optional
+        Seconds spent are added to its ``gp_fits`` and ``design`` entries.
 
     Returns
     -------
@@ -213,13 +226,24 @@ def decide(
     hyperparameters : dict
         The hyperparameters used (:func:`gpff.campaign.decisions.hyperparameters`).
     """
+    clock = {} if timings is None else timings
+    started = time.perf_counter()
     model = parameter_model(config, positions, estimates)
+    fitted = time.perf_counter()
     res = sequential_step(model, candidates, positions, list(DESIGN_PARAMETERS[driver]), atol=POSITION_ATOL)
+    clock["gp_fits"] = clock.get("gp_fits", 0.0) + fitted - started
+    clock["design"] = clock.get("design", 0.0) + time.perf_counter() - fitted
     used = hyperparameters(model, estimates.shape[1])
     return int(res.new_indices[0]), float(res.gains[0]), np.asarray(res.deltas[0], dtype=float), used
 
 
-def learn(config: CS2Config, driver: str, twin: WirebonderTwin | None = None) -> Training:
+def learn(
+    config: CS2Config,
+    driver: str,
+    twin: WirebonderTwin | None = None,
+    *,
+    progress: Callable[[int], None] | None = None,
+) -> Training:
     """Learn with sequential MI driven by ``driver``'s GP(s): ``n_positions`` positions from ``start``.
 
     Parameters
@@ -232,6 +256,8 @@ def learn(config: CS2Config, driver: str, twin: WirebonderTwin | None = None) ->
     twin
         Template of the machine (parameters and switches); each position runs on a fresh copy seeded by
         :func:`position_seed`. None: ``WirebonderTwin(config.twin, noise=config.noise)``.
+    progress
+        Called with the number of positions learned after each one.
 
     Returns
     -------
@@ -250,23 +276,30 @@ def learn(config: CS2Config, driver: str, twin: WirebonderTwin | None = None) ->
     decided: list[dict[str, Any]] = []
     x = np.zeros((0, 2))
     y = np.zeros((0, len(config.prior_signal_std)))
+    timings = {"trials": 0.0, "gp_fits": 0.0, "design": 0.0}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         for step in range(config.n_positions):
             if step == 0:
                 position = np.asarray(config.start_m, dtype=float)
             else:
-                index, gain, delta, used = decide(config, driver, candidates, x, y)
+                index, gain, delta, used = decide(config, driver, candidates, x, y, timings)
                 position = candidates[index].copy()
                 gains.append(gain)
                 deltas.append(delta)
                 decided.append(used)
+            started = time.perf_counter()
             history = run_ilc(config, template, position)
+            timings["trials"] += time.perf_counter() - started
             positions.append(position)
             histories.append(history)
             x = np.vstack([x, np.tile(position, (last - first + 1, 1))])
             y = np.vstack([y, history.estimates(first, last)])
+            if progress is not None:
+                progress(step + 1)
+        started = time.perf_counter()
         final = parameter_model(config, x, y)
+        timings["gp_fits"] += time.perf_counter() - started
     pos = np.array(positions)
     errors = np.array([np.linalg.norm(h.errors, axis=1) for h in histories])  # (n, trials, 2)
     return Training(
@@ -282,4 +315,5 @@ def learn(config: CS2Config, driver: str, twin: WirebonderTwin | None = None) ->
         decision_hyperparameters=decided,
         hyperparameters=[dict(h) for h in final.hyperparameters_],
         warnings=tuple(dict.fromkeys(str(w.message) for w in caught)),
+        timings_s=timings,
     )

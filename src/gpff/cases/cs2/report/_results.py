@@ -99,6 +99,23 @@ def _comparison(r: HtmlReport, m: Mapping[str, Any]) -> None:
             "mean",
         ],
     )
+    rows = []
+    for name, d in m["by_design"].items():
+        err, std = np.asarray(d["interpolation_error_rel"], dtype=float), np.asarray(d["gp_std_rel"], dtype=float)
+        sig = np.asarray(d["interpolation_error_in_std"], dtype=float)
+        rows.append(
+            [figs.DESIGN_LABELS.get(name, name)]
+            + [f"{e:.3f} / {s:.3f} ({z:.1f}σ)" for e, s, z in zip(err[:, 2], std[:, 2], sig[:, 2])]
+        )
+    r.table(
+        rows,
+        ["y acceleration: |θ_GP − θ_local| / GP std, per ptp"] + [f"T{i + 1}" for i in range(len(m["test_positions"]))],
+    )
+    r.paragraph(
+        "Each interpolation error beside the GP's own posterior std at the position (and their ratio): an error of "
+        "one or two σ is what a GP with too few positions for the ripple gives (docs/cs2.md, 'Results against the "
+        "article')."
+    )
     verdict = "tie" if dc["tie"] else f"{dc['better']} is better"
     r.paragraph(
         f"Score: the worse axis of the mean interpolation error |θ_GP − θ_local| of the acceleration parameters, "
