@@ -1,4 +1,4 @@
-"""The sections of the wirebonder twin: ``[machine] kind = "wirebonder"`` and ``[model] kind = "wirebonder"``.
+"""The sections of the wirebonder twin (docs/cs2.md): ``[machine] kind = "wirebonder"`` and ``[model] kind = "wirebonder"``.
 
 The ``[machine.wirebonder]`` and ``[model.wirebonder]`` tables take the fields of
 :class:`gpff.machines.wirebonder.WirebonderParams` (every one optional, its default the twin's),

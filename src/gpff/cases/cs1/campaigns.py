@@ -16,9 +16,7 @@ repeated ``gpff cs1`` with the same settings resumes them instead of relearning.
 from __future__ import annotations
 
 import dataclasses
-import shutil
 import tempfile
-import warnings
 from collections.abc import Sequence
 from contextlib import ExitStack
 from pathlib import Path
@@ -34,17 +32,14 @@ from gpff.campaign.config import (
     BeamModelConfig,
     CampaignConfig,
     CampaignSection,
-    ConfigError,
     DesignConfig,
     DomainConfig,
     FourthOrderReferenceConfig,
     GPConfig,
     ILCConfig,
     StopConfig,
-    parse_config,
 )
-from gpff.campaign.engine import Campaign
-from gpff.campaign.store import STORE_NAME, Store
+from gpff.cases._stores import open_or_init, run_keeping_warnings
 from gpff.cases.cs1.config import CS1Config
 
 __all__ = ["HEADER_MARK", "TrainingResult", "kernel_spec", "run_training_campaign", "training_config"]
@@ -53,8 +48,6 @@ Array = NDArray[np.float64]
 #: Every configuration record stored by these campaigns starts with this comment (marks them as outputs of gpff cs1).
 HEADER_MARK = "# gpff cs1:"
 _HEADER = "gpff cs1: {}"  # the first comment line, HEADER_MARK once written
-#: Name (and format tag) under which a store keeps the warnings its campaign raised (Store.keep_derived).
-_WARNINGS = ("gpff-cs1-warnings", "1")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -186,60 +179,6 @@ def training_config(
     )
 
 
-def _stored_config(text: str) -> CampaignConfig | None:
-    """The configuration a store recorded, None if it no longer validates."""
-    try:
-        return parse_config(text, stored=True)
-    except ConfigError:
-        return None
-
-
-def _open_or_init(directory: Path, config: CampaignConfig, header: str) -> Campaign:
-    """Resume the campaign in ``directory`` if it has this configuration, else start it anew.
-
-    A folder whose store was not written by gpff cs1 (no :data:`HEADER_MARK` record) is never touched.
-    """
-    if directory.exists():
-        stored = None
-        if (directory / STORE_NAME).is_file():
-            with Store.open(directory) as store:
-                stored = store.meta().get("config")
-        if stored is None or not stored.startswith(HEADER_MARK):
-            raise ValueError(
-                f"{directory} exists but is not a campaign written by gpff cs1; "
-                "choose another --out folder or remove it"
-            )
-        if _stored_config(stored) == config:
-            return Campaign.open(directory)
-        shutil.rmtree(directory)  # an output of an earlier `gpff cs1` with other settings
-    return Campaign.init(directory, config, header=header)
-
-
-def _run(campaign: Campaign) -> tuple[str, ...]:
-    """Run ``campaign`` to its end; the warnings it raised, with those kept from earlier runs, each once.
-
-    The warnings are recorded while the campaign decides and learns (then raised again for the caller)
-    and kept in the store after every trial, so that a resumed campaign, which decides nothing anew,
-    still reports them.
-    """
-    store = campaign.store
-    kept = [str(m) for m in store.derived(*_WARNINGS) or []]
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-
-        def messages() -> list[str]:
-            return list(dict.fromkeys([*kept, *(str(w.message) for w in caught)]))
-
-        def keep(*_: Any) -> None:
-            store.keep_derived(*_WARNINGS, store.state(), messages())
-
-        campaign.run(campaign.machine(), progress=keep)
-        keep()
-    for w in {str(w.message): w for w in caught}.values():
-        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    return tuple(messages())
-
-
 def run_training_campaign(config: CampaignConfig, directory: Path | None, what: str) -> TrainingResult:
     """Run (or resume) one training campaign to its end and return what it learned and decided.
 
@@ -255,8 +194,8 @@ def run_training_campaign(config: CampaignConfig, directory: Path | None, what: 
     header = _HEADER.format(what)
     with ExitStack() as stack:
         where = Path(stack.enter_context(tempfile.TemporaryDirectory())) / "c" if directory is None else directory
-        campaign = stack.enter_context(_open_or_init(where, config, header))
-        messages = _run(campaign)
+        campaign = stack.enter_context(open_or_init(where, config, header, "cs1"))
+        messages = run_keeping_warnings(campaign)
         decisions = campaign.store.decisions()
         positions = np.array([d.position[0] for d in decisions])
         theta = np.array([campaign.store.trials(d.step)[-1].theta_after for d in decisions])

@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         config = config.quick()
     say(f"gpff cs2: {config.n_positions} positions per design, {config.n_trials} trials each ({args.jobs} job(s))")
     with ExitStack() as bars:
-        result = run_cs2(config, jobs=args.jobs, progress=_bars(bars))
+        result = run_cs2(config, jobs=args.jobs, progress=_bars(bars), campaign_dir=out / "campaigns")
     say("gpff cs2: rendering the report")
     rendering = time.perf_counter()
     page = write_cs2_report(result.metrics, out)

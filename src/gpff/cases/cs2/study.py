@@ -10,6 +10,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,11 +19,12 @@ from threadpoolctl import threadpool_limits
 
 from gpff import __version__
 from gpff.cases._shared import jsonable
+from gpff.cases.cs2.campaigns import learn_campaign
 from gpff.cases.cs2.choices import DESIGNS, PARAMETER_NAMES
 from gpff.cases.cs2.claims import claim_numbers, judge
 from gpff.cases.cs2.config import CS2Config
 from gpff.cases.cs2.evaluation import METHODS, PositionResult, _Setup, evaluate_positions, optimum_theta, run_theta
-from gpff.cases.cs2.training import Training, final_model, learn
+from gpff.cases.cs2.training import Training, final_model
 from gpff.cases.cs2.validation import gp_maps, kmfc_validation, ripple_peak_to_peak, y_variation_ratio
 from gpff.machines.wirebonder import kmfc
 
@@ -45,13 +47,21 @@ class CS2Result:
 Progress = Callable[[str, int, int], None]
 
 
-def _learn_one(config: CS2Config, driver: str, progress: Callable[[int], None] | None = None) -> Training:
+def _learn_one(
+    config: CS2Config, driver: str, campaign_dir: Path | None, progress: Callable[[int], None] | None = None
+) -> Training:
+    where = None if campaign_dir is None else campaign_dir / driver
     with threadpool_limits(limits=1, user_api="blas"):
-        return learn(config, driver, progress=progress)
+        return learn_campaign(config, driver, where, progress=progress)
 
 
-def learn_designs(config: CS2Config, jobs: int = 1, progress: Progress | None = None) -> dict[str, Training]:
-    """Both designs' learning (:func:`~gpff.cases.cs2.training.learn`), in parallel processes when ``jobs`` > 1.
+def learn_designs(
+    config: CS2Config, jobs: int = 1, progress: Progress | None = None, campaign_dir: Path | None = None
+) -> dict[str, Training]:
+    """Both designs' learning, each a campaign on the twin (:func:`~gpff.cases.cs2.campaigns.learn_campaign`).
+
+    The two campaigns run in parallel processes when ``jobs`` > 1; their stores are kept in
+    ``campaign_dir/<driver>`` (None: temporary).
 
     ``progress("learning", done, total)`` counts positions (per position with one job, per design with more).
     """
@@ -65,17 +75,19 @@ def learn_designs(config: CS2Config, jobs: int = 1, progress: Progress | None = 
             def count(done: int, offset: int = offset) -> None:
                 report("learning", offset + done, total)
 
-            out[d] = _learn_one(config, d, count)
+            out[d] = _learn_one(config, d, campaign_dir, count)
         return out
     with ProcessPoolExecutor(max_workers=min(int(jobs), len(DESIGNS))) as pool:
-        futures = {d: pool.submit(_learn_one, config, d) for d in DESIGNS}
+        futures = {d: pool.submit(_learn_one, config, d, campaign_dir) for d in DESIGNS}
         for d, f in futures.items():
             out[d] = f.result()
             report("learning", n * len(out), total)
     return out
 
 
-def run_cs2(config: CS2Config | None = None, jobs: int = 1, progress: Progress | None = None) -> CS2Result:
+def run_cs2(
+    config: CS2Config | None = None, jobs: int = 1, progress: Progress | None = None, campaign_dir: Path | None = None
+) -> CS2Result:
     """Run CS2: both sequential-MI designs, the GPs, the evaluation at the test positions, the calibration, the claims.
 
     Parameters
@@ -87,6 +99,10 @@ def run_cs2(config: CS2Config | None = None, jobs: int = 1, progress: Progress |
     progress
         ``progress(phase, done, total)``: ``"learning"`` (positions of both designs), ``"evaluation"``
         (test positions), ``"validation"`` (0 of 1, then 1).
+    campaign_dir
+        Where the two design campaigns keep their stores (``<dir>/joint``, ``<dir>/y_acceleration``;
+        ``gpff campaign status/report`` work on them; a repeated run with the same settings resumes
+        them); None: temporary folders.
 
     Returns
     -------
@@ -97,7 +113,7 @@ def run_cs2(config: CS2Config | None = None, jobs: int = 1, progress: Progress |
     config = CS2Config() if config is None else config
     say = progress or (lambda _phase, _done, _total: None)
     started = time.perf_counter()
-    trainings = learn_designs(config, jobs, say)
+    trainings = learn_designs(config, jobs, say, campaign_dir)
     learned = time.perf_counter()
     with threadpool_limits(limits=1, user_api="blas"):
         models = {d: final_model(config, t) for d, t in trainings.items()}
@@ -127,12 +143,15 @@ def run_cs2(config: CS2Config | None = None, jobs: int = 1, progress: Progress |
     validated = time.perf_counter()
     say("validation", 1, 1)
     metrics["runtime_s"] = validated - started
-    inside = {k: sum(t.timings_s.get(k, 0.0) for t in trainings.values()) for k in ("trials", "gp_fits", "design")}
+    inside = {
+        k: sum(t.timings_s.get(k, 0.0) for t in trainings.values())
+        for k in ("trials", "gp_fits_and_design", "final_fit")
+    }
     metrics["timings_s"] = {
         "learning": learned - started,
         "learning_trials": inside["trials"],
-        "learning_gp_fits": inside["gp_fits"],
-        "design": inside["design"],
+        "learning_gp_fits_and_design": inside["gp_fits_and_design"],
+        "learning_final_fits": inside["final_fit"],
         "evaluation": evaluated - learned,
         "validation": validated - evaluated,
         "jobs": int(jobs),
