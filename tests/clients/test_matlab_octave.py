@@ -307,3 +307,49 @@ def test_octave_evaluates_exports_as_python(octave, tmp_path):
         worst["f"] = max(worst["f"], _assert_close(out["f_frozen"], frozen, 1e-10, f"{name} frozen f"))
         worst["f"] = max(worst["f"], _assert_close(out["f_along"], along, 1e-10, f"{name} f along the path"))
     print("largest relative deviations Octave vs Python:", worst)
+
+
+def test_octave_client_refuses_bad_input_with_clear_messages(octave, tmp_path):
+    """A request missing a field, of a newer format version or an unknown unit; a measurement of the wrong shape."""
+    n = 5
+    good = {
+        "kind": "gpff-trial-request",
+        "format_version": 1.0,
+        "request_id": "abc-s000-t00",
+        "ts": 1e-3,
+        "n_samples": float(n),
+        "signal_shape": np.array([float(n)]),
+        "position": np.array([0.1]),
+        "reference": np.zeros((n, 1)),
+        "feedforward": np.zeros((n, 1)),
+        "position_unit": "m",
+        "reference_unit": "mm",
+        "feedforward_unit": "N",
+    }
+    cases = {
+        "missing": {k: v for k, v in good.items() if k != "feedforward"},
+        "version": {**good, "format_version": 2.0},
+        "unit": {**good, "reference_unit": "inch"},
+        "good": {**good, "reference": np.arange(n, dtype=float)[:, None]},
+    }
+    for name, fields in cases.items():
+        scipy.io.savemat(tmp_path / f"{name}.mat", fields, format="5")
+    out = _run_octave(
+        octave,
+        f"""
+        for name = {{'missing', 'version', 'unit'}}
+          try, gpff_read_request(fullfile('{tmp_path}', [name{{1}} '.mat'])); printf('accepted\\n');
+          catch e, printf('%s: %s\\n', name{{1}}, e.message); end
+        end
+        r = gpff_read_request(fullfile('{tmp_path}', 'good.mat'));
+        printf('reference %s\\n', mat2str(r.reference'));
+        try, gpff_write_measurement(fullfile('{tmp_path}', 'm.mat'), r, zeros(4, 1)); printf('accepted\\n');
+        catch e, printf('shape: %s\\n', e.message); end
+        """,
+    )
+    assert "accepted" not in out, out
+    assert "missing: " in out and "feedforward missing" in out
+    assert "version: " in out and "format_version 2 is not supported" in out
+    assert "unit: " in out and "unknown length unit 'inch'" in out
+    assert "reference [0 0.001 0.002 0.003 0.004]" in out  # mm converted to m
+    assert "shape: " in out and "asks for 5 x 1" in out and not (tmp_path / "m.mat").exists()
