@@ -83,45 +83,57 @@ function out = canonical_json(txt)
 %   separators=(',', ':'), ensure_ascii=True): tokens re-emitted without white space, object keys
 %   sorted, strings escaped to ASCII, floats in Python's shortest round-trip repr.
   tok = regexp(txt, '"(?:[^"\\]|\\.)*"|-?\d+(?:\.\d+)?(?:[eE][+-]?\d+)?|true|false|null|[{}\[\]:,]', 'match');
-  [out, i] = value(tok, 1, true);
+  first = cellfun(@(t) t(1), tok);  % the first character of every token
+  nested = find(first == '[' | first == '{' | first == ']');
+  tok = scalars(tok, first);        % every scalar token in its canonical form, at once
+  [out, i] = value(tok, first, nested, 1, true);
   if i <= numel(tok)
     error('gpff:export', 'the export file holds text after its JSON document; export the model again');
   end
 end
 
-function [s, i] = value(tok, i, top)
-  t = tok{i};
-  switch t(1)
+function [s, i] = value(tok, first, nested, i, top)
+  switch first(i)
     case '{'
       keys = {}; vals = {}; i = i + 1;
-      while ~strcmp(tok{i}, '}')
-        k = json_string(tok{i});
-        [v, i] = value(tok, i + 2, false);  % skip the ':'
+      while first(i) ~= '}'
+        k = tok{i};
+        [v, i] = value(tok, first, nested, i + 2, false);  % skip the ':'
         if ~(top && strcmp(k, '"content_sha256"'))
           keys{end + 1} = k; vals{end + 1} = v; %#ok<AGROW>
         end
-        if strcmp(tok{i}, ','), i = i + 1; end
+        if first(i) == ',', i = i + 1; end
       end
       [keys, order] = sort(keys);  % code-point order, as Python's sort_keys (for ASCII keys)
       s = ['{' strjoin(strcat(keys, ':', vals(order)), ',') '}'];
       i = i + 1;
     case '['
+      j = nested(find(nested > i, 1));
+      if first(j) == ']'  % a flat array (numbers, strings, literals): joined at once
+        s = ['[' strjoin(tok(i + 1:2:j - 1), ',') ']'];
+        i = j + 1;
+        return;
+      end
       parts = {}; i = i + 1;
-      while ~strcmp(tok{i}, ']')
-        [parts{end + 1}, i] = value(tok, i, false); %#ok<AGROW>
-        if strcmp(tok{i}, ','), i = i + 1; end
+      while first(i) ~= ']'
+        [parts{end + 1}, i] = value(tok, first, nested, i, false); %#ok<AGROW>
+        if first(i) == ',', i = i + 1; end
       end
       s = ['[' strjoin(parts, ',') ']'];
       i = i + 1;
-    case '"'
-      s = json_string(t); i = i + 1;
     otherwise
-      if any(t == '.' | t == 'e' | t == 'E') && t(1) ~= 't' && t(1) ~= 'f'  % a float, not true/false
-        s = py_float(str2double(t));
-      else
-        s = t;  % an integer, true, false or null: as written
-      end
-      i = i + 1;
+      s = tok{i}; i = i + 1;
+  end
+end
+
+function c = scalars(c, first)
+%SCALARS  Canonical forms of scalar tokens: strings re-escaped, floats as Python's repr, the rest as written.
+  for k = find(first == '"'), c{k} = json_string(c{k}); end
+  num = first == '-' | (first >= '0' & first <= '9');
+  isfloat = num;
+  isfloat(num) = cellfun(@(t) any(t == '.' | t == 'e' | t == 'E'), c(num));
+  if any(isfloat)
+    c(isfloat) = py_floats(str2double(c(isfloat)));
   end
 end
 
@@ -175,40 +187,26 @@ function u = utf16_units(b)
   end
 end
 
-function s = py_float(x)
-%PY_FLOAT  Python's repr of a float: the shortest digits that round-trip, fixed notation for
-%   decimal exponents -4..15, else d.ddde+XX.
-  if x == 0
-    if 1 / x < 0, s = '-0.0'; else, s = '0.0'; end
-    return;
-  end
-  lo = 1; hi = 17;  % round-tripping is monotone in the number of digits: bisect
-  while lo < hi
+function s = py_floats(x)
+%PY_FLOATS  Python's repr of floats x (a vector), as a cell row: the fewest %g digits that round-trip
+%   (found by bisection: round-tripping is monotone in the number of digits), fixed notation for
+%   decimal exponents -4..15 with at least one digit after the point, else d.ddde+XX.
+  x = x(:)'; n = numel(x);
+  lo = ones(1, n); hi = 17 * ones(1, n);
+  while any(lo < hi)
     p = floor((lo + hi) / 2);
-    if str2double(sprintf('%.*e', p - 1, x)) == x, hi = p; else, lo = p + 1; end
+    ok = sscanf(sprintf('%.*g ', [p; x]), '%f')' == x;
+    hi(ok) = p(ok); lo(~ok) = p(~ok) + 1;
   end
-  m = sprintf('%.*e', lo - 1, x);
-  sgn = '';
-  if m(1) == '-', sgn = '-'; m = m(2:end); end
-  epos = find(m == 'e', 1);
-  ex = str2double(m(epos + 1:end));
-  dig = strrep(m(1:epos - 1), '.', '');
-  dig = regexprep(dig, '0+$', '');
-  if isempty(dig), dig = '0'; end
-  n = numel(dig);
-  if ex < -4 || ex >= 16
-    s = dig(1);
-    if n > 1, s = [s '.' dig(2:end)]; end
-    if ex < 0, es = '-'; else, es = '+'; end
-    s = [sgn s 'e' es sprintf('%02d', abs(ex))];
-  elseif ex >= 0
-    ip = [dig(1:min(n, ex + 1)) repmat('0', 1, ex + 1 - n)];
-    fp = dig(ex + 2:end);
-    if isempty(fp), fp = '0'; end
-    s = [sgn ip '.' fp];
-  else
-    s = [sgn '0.' repmat('0', 1, -ex - 1) dig];
+  s = strsplit(sprintf('%.*g\n', [lo; x]), sprintf('\n'));
+  s = s(1:n);
+  sci = cellfun(@(t) any(t == 'e'), s);
+  for k = find(sci)  % %g is scientific from exponent p on, Python from 16
+    ex = sscanf(s{k}(find(s{k} == 'e', 1) + 1:end), '%d');
+    if ex >= -4 && ex < 16, s{k} = sprintf('%.0f', x(k)); end
   end
+  plain = ~cellfun(@(t) any(t == '.' | t == 'e'), s);
+  s(plain) = strcat(s(plain), '.0');  % 100 -> 100.0, -0 -> -0.0
 end
 
 function h = sha256_hex(s)
