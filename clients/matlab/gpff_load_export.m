@@ -8,8 +8,8 @@ function [model, canonical] = gpff_load_export(file, check_hash)
 %   edited or damaged after export is refused.
 %   [model, canonical] = gpff_load_export(file) also returns the canonical
 %   text the hash is taken over (to compare with gpff.export.canonical_bytes).
-%   model = gpff_load_export(file, false) skips the hash check (it costs a
-%   few seconds in Octave for models with hundreds of training positions).
+%   model = gpff_load_export(file, false) skips the hash check (the check takes
+%   about 3 s in Octave for a model of 100 training positions).
 %
 %   The returned struct holds the decoded document (model.doc) and, ready
 %   for gpff_theta and gpff_feedforward, in SI units:
@@ -66,7 +66,8 @@ function [model, canonical] = gpff_load_export(file, check_hash)
     model.params{l} = struct('kernel', p.kernel, 'U', U, 'alpha', p.alpha(:), ...
                              'L', reshape(p.cholesky, size(U, 1), size(U, 1)), 'mean', p.prior_mean);
     t = item(doc.basis.terms, l);
-    t.psi = t.xFunction;  % jsondecode renames the field "function" (a keyword) to xFunction
+    names = fieldnames(t);  % jsondecode renames the field "function" (a keyword), to xFunction
+    t.psi = t.(names{find(~cellfun('isempty', regexpi(names, 'function$')), 1)});
     model.terms{l} = t;
   end
   model.max_order = max(cellfun(@(t) t.order, model.terms));

@@ -117,13 +117,13 @@ function v = kvar(node, X)
   end
 end
 
-function S = scaled_sq(X, Y, ls)
-%SCALED_SQ  sum_i (x_i/l_i - y_i/l_i)^2: n x m (ls a number or one per input column).
-  ls = ls(:)';
-  if isscalar(ls), ls = repmat(ls, 1, size(X, 2)); end
+function S = scaled_sq(X, Y, ell)
+%SCALED_SQ  sum_i (x_i/l_i - y_i/l_i)^2: n x m (ell a number or one length scale per input column).
+  ell = ell(:)';
+  if isscalar(ell), ell = repmat(ell, 1, size(X, 2)); end
   S = zeros(size(X, 1), size(Y, 1));
   for i = 1:size(X, 2)
-    S = S + (X(:, i) / ls(i) - Y(:, i)' / ls(i)) .^ 2;
+    S = S + (X(:, i) / ell(i) - Y(:, i)' / ell(i)) .^ 2;
   end
 end
 

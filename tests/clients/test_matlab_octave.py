@@ -36,7 +36,7 @@ from sklearn.gaussian_process import kernels as skk
 from gpff.basis import Basis, Term, difference
 from gpff.campaign.store import Store
 from gpff.cli import main
-from gpff.export import canonical_bytes, load_json, write_json
+from gpff.export import canonical_bytes, content_hash, load_json, write_json
 from gpff.feedforward import PositionDependentFeedforward
 from gpff.gp import ParameterModel
 from gpff.kernel_registry import DEFAULT_KERNELS
@@ -162,6 +162,15 @@ def test_campaign_driven_from_octave(octave, tmp_path):
     bad["parameters"][0]["alpha"][0] *= 1.0 + 1e-15
     tampered.write_text(json.dumps(bad, indent=2, ensure_ascii=False), encoding="utf-8")
     version2.write_text(json.dumps({**doc, "schema_version": 2}), encoding="utf-8")
+    # floats spelled otherwise than Python's repr (as another JSON writer may): the hash is over their values
+    tricky = [1e-05, 1.5e16, 1e16, 123456789012345.6, 0.0001, -0.0, 100.0, 5e-324, 1.7976931348623157e308]
+    tricky += [0.1, 2 / 3, 1e22, 9007199254740993.0, 1234567.0, -2.5e-300, 3.0e15, 1e-4 * 3]
+    respelled = tmp_path / "respelled.json"
+    extra = {**doc, "extra": tricky}
+    extra["content_sha256"] = content_hash(extra)
+    spelled = "[" + ", ".join(f"{x:.17E}" for x in tricky) + "]"
+    respelled.write_text(json.dumps({**extra, "extra": "@"}, indent=3).replace('"@"', spelled), encoding="utf-8")
+    assert json.loads(respelled.read_text(encoding="utf-8"))["extra"] == tricky
     canonical = tmp_path / "canonical.txt"
     out = _run_octave(
         octave,
@@ -169,13 +178,15 @@ def test_campaign_driven_from_octave(octave, tmp_path):
         [m, c] = gpff_load_export('{export}');
         f = fopen('{canonical}', 'w'); fwrite(f, c); fclose(f);
         printf('hash %s campaign %s\\n', m.content_sha256, m.campaign_id);
+        m2 = gpff_load_export('{respelled}');
+        printf('respelled accepted\\n');
         for file = {{'{tampered}', '{version2}'}}
           try, gpff_load_export(file{{1}}); printf('accepted\\n'); catch e, printf('refused: %s\\n', e.message); end
         end
         """,
     )
     assert canonical.read_bytes() == canonical_bytes(doc)
-    assert f"hash {doc['content_sha256']} campaign {campaign_id}" in out
+    assert f"hash {doc['content_sha256']} campaign {campaign_id}" in out and "respelled accepted" in out
     lines = [line for line in out.splitlines() if line.startswith(("refused", "accepted"))]
     assert len(lines) == 2 and "content hash mismatch" in lines[0] and "schema_version" in lines[1], out
 
