@@ -312,7 +312,7 @@ def test_the_store_records_every_trial_and_decision(tmp_path, campaign_config):
 #: Kills `gpff campaign ingest DIR FILE` at its k-th line executed in the file exchange, the engine or the store.
 _KILL_INGEST = _KILL_AT_LINE.format(
     setup="import gpff.campaign.exchange as x, gpff.campaign.engine as e, gpff.campaign.store as s\n"
-    "import gpff.campaign.store_history as h, gpff.campaign.trials as tr\n"
+    "import gpff.campaign.store_history as h, gpff.campaign.trials as tr, gpff.campaign.store_stats as st\n"
     "from gpff.cli import main\n"
     "TRACED = lambda code: code.co_filename in (x.__file__, e.__file__, tr.__file__, s.__file__, h.__file__)",
     call="status = main(['campaign', 'ingest', sys.argv[2], sys.argv[3]])",
@@ -393,9 +393,9 @@ def test_ingest_killed_at_any_line_records_the_trial_whole_or_not_at_all(
 #: Kills `gpff campaign <command> ...` at its k-th line executed in the append/unappend code, the engine or the store.
 _KILL_APPEND = _KILL_AT_LINE.format(
     setup="import gpff.campaign.appended as a, gpff.campaign.engine as e, gpff.campaign.store as s\n"
-    "import gpff.campaign.store_history as h, gpff.campaign.trials as tr\n"
+    "import gpff.campaign.store_history as h, gpff.campaign.trials as tr, gpff.campaign.store_stats as st\n"
     "from gpff.cli import main\n"
-    "TRACED = lambda code: code.co_filename in (a.__file__, e.__file__, tr.__file__, s.__file__, h.__file__)",
+    "TRACED = lambda code: code.co_filename in (a.__file__, e.__file__, tr.__file__, s.__file__, h.__file__, st.__file__)",
     call="status = main(['campaign', *sys.argv[2:]])",
 )
 

@@ -133,8 +133,12 @@ def check_magnitudes(campaign: Campaign, estimates: NDArray[np.float64], where: 
     from gpff.gp import MAX_ABS_ESTIMATE
 
     names = campaign.basis.names
-    stored = campaign.training_data()[1]
-    scale = np.max(np.abs(stored), axis=0) if stored.shape[0] else np.zeros(estimates.shape[1])
+    stats = campaign.store.position_statistics()  # exact extremes, no estimate decoded (schema 4)
+    if stats is not None:
+        scale = np.maximum(np.abs(stats.minimum).max(axis=0), np.abs(stats.maximum).max(axis=0))
+    else:
+        stored = campaign.training_data()[1]
+        scale = np.max(np.abs(stored), axis=0) if stored.shape[0] else np.zeros(estimates.shape[1])
     for col in range(estimates.shape[1]):
         values = np.abs(estimates[:, col])
         limit, why = MAX_ABS_ESTIMATE, "the largest magnitude the Gaussian process can hold (it squares and sums them)"
@@ -161,16 +165,29 @@ def check_magnitudes(campaign: Campaign, estimates: NDArray[np.float64], where: 
 def check_new_rows(
     campaign: Campaign, path: Path, positions: NDArray[np.float64], estimates: NDArray[np.float64]
 ) -> None:
-    """Refuse a file holding rows (position + estimates) bit-identical to rows already stored."""
+    """Refuse a file holding rows (position + estimates) bit-identical to rows already stored (GP data).
+
+    A store of schema 4 looks the rows' keys up in its index (:func:`gpff.campaign.store_stats.row_key`)
+    and decodes only the stored rows that match, to confirm them; an older store is read row by row.
+    """
 
     def key(p: ArrayLike, t: ArrayLike) -> bytes:
         return np.concatenate([np.asarray(p, dtype=float).ravel(), np.asarray(t, dtype=float).ravel()]).tobytes()
 
-    stored: dict[bytes, str] = {}
-    for r in campaign.store.estimates():
-        stored.setdefault(key(r.position, r.theta), r.source)
     d, k = campaign.config.domain.dim, campaign.basis.n_parameters
-    rows = [key(p, t) for p, t in zip(np.reshape(positions, (-1, d)), np.reshape(estimates, (-1, k)))]
+    pairs = list(zip(np.reshape(positions, (-1, d)), np.reshape(estimates, (-1, k))))
+    rows = [key(p, t) for p, t in pairs]
+    store = campaign.store
+    stored: dict[bytes, str] = {}
+    if store._has_statistics():
+        from gpff.campaign.store_stats import row_key
+
+        for i, _key, p, t, src in store.rows_with_keys([row_key(p, t) for p, t in pairs]):
+            where = f"table estimates, id {i!r}"
+            stored.setdefault(key(store._position(p, where), store._array(t, "estimates", where, 1)), str(src))
+    else:
+        for r in store.estimates():
+            stored.setdefault(key(r.position, r.theta), r.source)
     repeated = [i for i, r in enumerate(rows) if r in stored]
     if repeated:
         sources = ", ".join(repr(s) for s in sorted({stored[rows[i]] for i in repeated}))

@@ -7,7 +7,9 @@ row of every table of the record, decoded as the commands read it: positions
 (JSON lists of d finite numbers, m), array blobs (magic, header, checksum,
 size), their shapes against the configuration (θ (nθ,), feedforward and error
 (N,)) and finiteness, numbers and integers where the schema has them, request
-states, and that every appended file owns the estimate rows it records.
+states, that every appended file owns the estimate rows it records, and (schema 4) that every
+estimate's ``row_key`` is its key and table ``position_statistics`` holds, bit for bit, the
+statistics computed again from the estimates that are GP data.
 Every problem names its table and row.
 """
 
@@ -21,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from gpff.campaign.store import _SCHEMA, StoreError, _json_object
+from gpff.campaign.store_stats import accumulate, row_key
 
 if TYPE_CHECKING:  # pragma: no cover
     from gpff.campaign.engine import Campaign
@@ -28,7 +31,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["CheckReport", "check_campaign"]
 
 #: Tables added by a schema version (absent, rightly, from a store of an earlier one).
-_ADDED_IN = {"appended_files": 2, "withdrawals": 3, "withdrawn_estimates": 3}
+_ADDED_IN = {"appended_files": 2, "withdrawals": 3, "withdrawn_estimates": 3, "position_statistics": 4}
 
 
 @dataclass(frozen=True)
@@ -87,6 +90,8 @@ def check_campaign(campaign: Campaign) -> CheckReport:
             if _ADDED_IN.get(table, 1) <= version:
                 problems.append(f"table {table} is missing (schema {version})")
             continue
+        if table == "estimates" and version < 4:
+            columns = [c for c in columns if c != "row_key"]  # added by schema 4
         if present[table] != columns:
             problems.append(f"table {table} has columns {present[table]}, schema {version} has {columns}")
     if problems:  # rows of a broken schema cannot be read as the commands read them
@@ -136,10 +141,24 @@ def check_campaign(campaign: Campaign) -> CheckReport:
             value = guarded(where, store._real, x, f"{where}, {name}")
             if value is not None and not np.isfinite(value):
                 problems.append(f"{where}: {name} is not finite")
-    for i, _s, p, th, _src in db.execute("SELECT id, step, position, theta, source FROM estimates ORDER BY id"):
+    keyed = version >= 4
+    withdrawn = guarded("table withdrawn_estimates", store.withdrawn_ids) or set()
+    gp_rows: list[tuple[Any, Any]] = []  # (position, θ) of the GP data, by id, for the position statistics
+    for i, _s, p, th, _src, *key in db.execute(
+        "SELECT id, step, position, theta, source" + (", row_key" if keyed else "") + " FROM estimates ORDER BY id"
+    ):
         where = f"table estimates, id {i!r}"
-        check_shape(where, "position", guarded(where, store._position, p, where), "position")
-        check_shape(where, "theta", guarded(where, store._array, th, "estimates", where), "theta")
+        position = guarded(where, store._position, p, where)
+        theta = guarded(where, store._array, th, "estimates", where)
+        check_shape(where, "position", position, "position")
+        check_shape(where, "theta", theta, "theta")
+        if keyed and position is not None and theta is not None:
+            if key[0] != row_key(position, theta):
+                problems.append(f"{where}: row_key {key[0]!r} is not the key of its position and θ")
+            if i not in withdrawn:
+                gp_rows.append((position, theta))
+    if keyed:
+        problems += _statistics_problems(store, gp_rows, guarded)
     for rid, _s, _t, _path, status in db.execute("SELECT * FROM requests"):
         if status not in ("pending", "done"):
             problems.append(f"table requests, request {rid!r}: status {status!r} is neither 'pending' nor 'done'")
@@ -153,3 +172,27 @@ def check_campaign(campaign: Campaign) -> CheckReport:
         if table not in ("sqlite_sequence", "derived"):
             rows[table] = int(db.execute(f'SELECT COUNT(*) FROM "{table}"').fetchone()[0])
     return CheckReport(str(store.path), tuple(problems), rows)
+
+
+def _statistics_problems(store: Any, rows: list[tuple[Any, Any]], guarded: Callable[..., Any]) -> list[str]:
+    """Differences between table position_statistics and the statistics of ``rows`` (position, θ), by id."""
+    if any(np.shape(p) != np.shape(rows[0][0]) or np.shape(t) != np.shape(rows[0][1]) for p, t in rows):
+        return []  # rows of mixed shapes are reported above
+    expected = accumulate([p for p, _ in rows], [t for _, t in rows]) if rows else {}
+    stored = guarded("table position_statistics", store._stored_statistics)
+    if stored is None:
+        return []
+    out = []
+    found = {r[0]: r[1:] for r in stored}
+    names = ("count", "sums", "sum_squares", "minimum", "maximum")
+    for key in sorted(set(expected) | set(found)):
+        where = f"table position_statistics, position {np.frombuffer(key, dtype='<f8').tolist()} m"
+        if key not in found:
+            out.append(f"{where}: missing; the estimates hold {expected[key][0]} GP data there")
+        elif key not in expected:
+            out.append(f"{where}: records {found[key][0]} estimate(s), the estimates hold none that are GP data")
+        else:
+            wrong = [n for n, a, b in zip(names, found[key], expected[key]) if not np.array_equal(a, b)]
+            if wrong:
+                out.append(f"{where}: {', '.join(wrong)} differ from those computed again from the estimates")
+    return out

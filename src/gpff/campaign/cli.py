@@ -178,7 +178,7 @@ def _mm(position: Any) -> str:
 def _cmd_append(args: argparse.Namespace) -> int:
     with _open(args.directory) as c:
         added = c.append_file(args.file, allow_repeats=args.allow_repeats)
-        n = len(c.training_data()[0])
+        n = c.store.gp_data_count()
     print(f"appended {added} estimate(s) from {args.file}; the GPs now have {n} data")
     return 0
 
@@ -200,7 +200,7 @@ def _cmd_unappend(args: argparse.Namespace) -> int:
     rows = _row_range(args.rows)
     with _open(args.directory) as c:
         n = c.unappend_file(args.file, reason=args.reason or "", rows=rows)
-        left = len(c.training_data()[0])
+        left = c.store.gp_data_count()
     which = "" if rows is None else f" (rows {rows[0]}-{rows[1]})"
     print(
         f"took back {n} estimate(s){which} appended from {args.file} (recorded in the store's history); "

@@ -106,7 +106,7 @@ def _sequential(campaign: Campaign, step: int) -> DecisionRecord:
     from gpff.design import sequential_step
 
     model = campaign.parameter_model()
-    x, _ = campaign.training_data()
+    x = campaign.training_positions()
     params = list(campaign.config.design.parameters)
     # measured positions on the grid form the selected set; any others (estimates appended from
     # normal operation) are conditioned on

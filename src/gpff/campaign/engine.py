@@ -35,15 +35,42 @@ from numpy.typing import ArrayLike
 
 from gpff import __version__
 from gpff.campaign.config import CampaignConfig, ConfigError, dumps_toml, load_config, parse_config
-from gpff.campaign.store import DecisionRecord, Store, StoreError, TrialRecord
+from gpff.campaign.store import DecisionRecord, PositionStatistics, Store, StoreError, TrialRecord
 from gpff.campaign.trials import TAG_LENGTH, Array, CampaignError, CampaignWarning, TrialPlan, _Trials
 
 if TYPE_CHECKING:  # pragma: no cover
     from gpff.feedforward import PositionDependentFeedforward
-    from gpff.gp import ParameterModel
+    from gpff.gp import ParameterModel, RepeatedMeasurements
     from gpff.machines.base import Machine
 
-__all__ = ["TAG_LENGTH", "Campaign", "CampaignError", "CampaignWarning", "TrialPlan"]
+__all__ = [
+    "FIT_FROM_ROWS_LIMIT",
+    "TAG_LENGTH",
+    "Campaign",
+    "CampaignError",
+    "CampaignWarning",
+    "TrialPlan",
+    "repeated_measurements",
+]
+
+#: Up to this many estimates (GP data) the GPs are fitted on the estimates, decoded from the store (a
+#: campaign of trials stays bit for bit as it was); beyond, on the store's per-position statistics
+#: (:meth:`gpff.campaign.store.Store.position_statistics`), which give the same likelihood to rounding at
+#: the cost of the distinct positions, not of the estimates.
+FIT_FROM_ROWS_LIMIT = 10_000
+
+
+def repeated_measurements(stats: PositionStatistics) -> RepeatedMeasurements:
+    """The GPs' sufficient statistics (:class:`gpff.gp.RepeatedMeasurements`) from a store's position statistics.
+
+    Means Σθ/m_u and counts per position, the within-position sum of squares summed over the positions,
+    and ``inverse`` = each position's index repeated m_u times (N entries).
+    """
+    from gpff.gp import RepeatedMeasurements
+
+    counts = stats.counts
+    inverse = np.repeat(np.arange(counts.size, dtype=np.int64), counts)
+    return RepeatedMeasurements(stats.positions, stats.means, counts, stats.sum_squares.sum(axis=0), inverse)
 
 
 class Campaign(_Trials):
@@ -250,19 +277,45 @@ class Campaign(_Trials):
             return np.zeros((0, d)), np.zeros((0, k))
         return np.array([e.position for e in est]), np.array([e.theta for e in est])
 
+    def gp_statistics(self) -> PositionStatistics | None:
+        """The per-position statistics the GPs are fitted from, or None while they are fitted on the estimates.
+
+        More than :data:`FIT_FROM_ROWS_LIMIT` estimates in a store of schema 4: the store's
+        :meth:`~gpff.campaign.store.Store.position_statistics` (no estimate is decoded); else None.
+        """
+        if self.store.gp_data_count() <= FIT_FROM_ROWS_LIMIT:
+            return None
+        return self.store.position_statistics()
+
+    def training_positions(self) -> Array:
+        """Positions of the GP data (n, d), m: every estimate's, or each distinct one's once past the limit."""
+        stats = self.gp_statistics()
+        return self.training_data()[0] if stats is None else stats.positions
+
     def parameter_model(self) -> ParameterModel:
-        """GPs on the current data (hyperparameters fixed until enough positions)."""
+        """GPs on the current data (hyperparameters fixed until enough positions).
+
+        Fitted on the estimates, or, past :data:`FIT_FROM_ROWS_LIMIT` of them, on the store's
+        per-position statistics (:meth:`gp_statistics`: the same likelihood, to rounding).
+        """
         from gpff.campaign import factory
 
-        x, y = self.training_data()
         key = self.store.data_state()  # estimates are appended or withdrawn, never changed
         if self._model is not None and self._model[0] == key:
             return self._model[1]
         gp = self.config.gp
-        n_unique = len({tuple(p) for p in x})
+        stats = self.gp_statistics()
+        if stats is None:
+            x, y = self.training_data()
+            n_unique = len({tuple(p) for p in x})
+        else:
+            n_unique = stats.positions.shape[0]
         optimize = gp.optimize and n_unique >= gp.min_positions_to_fit
         model = factory.build_parameter_model(gp, self.config.domain, self.config.seed, optimize=optimize)
-        model = model.fit(x, y) if x.shape[0] else model
+        if stats is not None:
+            model = model.fit_statistics(repeated_measurements(stats))
+        elif x.shape[0]:
+            model = model.fit(x, y)
         self._model = (key, model)
         return model
 

@@ -86,7 +86,8 @@ def compute_status(campaign: Campaign) -> dict[str, Any]:
     store = campaign.store
     decisions = store.decisions()
     model = campaign.parameter_model()
-    _, y = campaign.training_data()
+    stats = campaign.gp_statistics()  # past the limit: the extremes of the data, for their spread
+    y = campaign.training_data()[1] if stats is None else np.vstack([stats.minimum.min(0), stats.maximum.max(0)])
     extrapolation = None
     if y.shape[0]:
         _, std = model.predict(campaign.candidates, return_std=True)

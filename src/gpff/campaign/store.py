@@ -12,6 +12,11 @@ withdrawn estimates (``gpff campaign unappend``): tables ``withdrawals`` (what
 was taken back, when, why) and ``withdrawn_estimates`` (the estimate rows it
 took back); an estimate is never deleted, a withdrawn one is no GP data. A
 store of an earlier schema is upgraded by its first append or unappend.
+Schema 4 added an indexed key of every estimate row (column ``row_key`` of
+``estimates``) and the per-position statistics of the GP data (table
+``position_statistics``, :mod:`gpff.campaign.store_stats`), kept in the
+transaction of every append and withdrawal; the upgrade computes both from the
+rows, in the transaction of the first append or unappend.
 
 A store can be opened read-only (:meth:`Store.open` with ``readonly=True``: an
 SQLite ``mode=ro`` connection, or ``immutable=1`` where not even a reader's
@@ -48,6 +53,7 @@ from gpff.campaign.store_rows import (
     _RowReader,
 )
 from gpff.campaign.store_schema import _DERIVED, _SCHEMA, _UPGRADES, SCHEMA_VERSION, _check_version
+from gpff.campaign.store_stats import PositionStatistics, _Statistics, row_key
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -57,12 +63,13 @@ __all__ = [
     "DecisionRecord",
     "EstimateRecord",
     "RequestRecord",
+    "PositionStatistics",
 ]
 
 STORE_NAME = "campaign.sqlite"
 
 
-class Store(_RowReader, _History):
+class Store(_RowReader, _History, _Statistics):
     """Access to one campaign's SQLite file.
 
     Use :meth:`create` for a new campaign and :meth:`open` for an existing
@@ -231,9 +238,20 @@ class Store(_RowReader, _History):
     def add_estimates(self, records: list[EstimateRecord]) -> None:
         """Record GP training estimates (in one transaction)."""
         sql = "INSERT INTO estimates (step, position, theta, source) VALUES (?, ?, ?, ?)"
+        keyed = "INSERT INTO estimates (step, position, theta, source, row_key) VALUES (?, ?, ?, ?, ?)"
         with self._atomic():
-            for r in records:
-                self._db.execute(sql, (r.step, _pos_json(r.position), encode_array(r.theta), r.source))
+            if not self._has_statistics():  # a store of an earlier schema: upgraded by its first append
+                for r in records:
+                    self._db.execute(sql, (r.step, _pos_json(r.position), encode_array(r.theta), r.source))
+                return
+            self._db.executemany(
+                keyed,
+                [
+                    (r.step, _pos_json(r.position), encode_array(r.theta), r.source, row_key(r.position, r.theta))
+                    for r in records
+                ],
+            )
+            self._update_statistics([r.position for r in records], [r.theta for r in records])
 
     def add_request(self, rec: RequestRecord) -> None:
         """Record a pending trial request."""
@@ -256,6 +274,9 @@ class Store(_RowReader, _History):
         if current >= SCHEMA_VERSION:
             return
         for version in range(current, SCHEMA_VERSION):
+            if version == 3:  # adds a column and fills it and a table from the rows
+                self._upgrade_to_4()
+                continue
             for stmt in filter(str.strip, _UPGRADES[version].split(";")):
                 self._db.execute(stmt)
         self._db.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION),))

@@ -27,6 +27,8 @@ class _History:
 
         def _stored_version(self) -> int: ...
 
+        def _withdraw_statistics(self, ids: list[int]) -> None: ...
+
     def add_appended_file(self, sha256: str, name: str, n_estimates: int) -> None:
         """Record that the estimates of a file (checksum, name) were appended; upgrades a schema-1 store."""
         with self._atomic():
@@ -52,6 +54,7 @@ class _History:
             )
             wid = int(cur.lastrowid or 0)
             self._db.executemany("INSERT INTO withdrawn_estimates VALUES (?, ?)", [(int(i), wid) for i in ids])
+            self._withdraw_statistics(ids)  # the statistics of their positions, in the same transaction
         return wid
 
     def withdrawals(self) -> list[dict[str, Any]]:

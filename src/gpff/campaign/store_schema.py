@@ -14,7 +14,7 @@ from gpff.campaign.store_rows import StoreError
 
 __all__ = ["SCHEMA_VERSION"]
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 
 #: Statements that take a store from schema k to k + 1 (part of every new store too).
 _UPGRADES = {
@@ -40,7 +40,22 @@ CREATE TABLE IF NOT EXISTS withdrawn_estimates (
     withdrawal INTEGER NOT NULL REFERENCES withdrawals(id)
 );
 """,
+    3: """
+CREATE INDEX IF NOT EXISTS estimates_row_key ON estimates(row_key);
+CREATE TABLE IF NOT EXISTS position_statistics (
+    position BLOB PRIMARY KEY,           -- d float64, little-endian (-0.0 as 0.0), m: one distinct position
+    count INTEGER NOT NULL,              -- estimates at it (withdrawn ones left out)
+    sums BLOB NOT NULL,                  -- (nθ,) Σ θ, added in the order of the estimate ids
+    sum_squares BLOB NOT NULL,           -- (nθ,) Σ (θ − mean)², updated row by row (Welford) in that order
+    minimum BLOB NOT NULL,               -- (nθ,) smallest θ
+    maximum BLOB NOT NULL                -- (nθ,) largest θ
+);
+""",
 }
+
+#: Column of schema 4 (added to table estimates by the upgrade from schema 3): the first 8 bytes of the
+#: SHA-256 of the row's position and θ as float64 (a signed integer), the key of the repeated-row check.
+_ROW_KEY_COLUMN = "ALTER TABLE estimates ADD COLUMN row_key INTEGER"
 
 _SCHEMA = """
 CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -81,7 +96,7 @@ CREATE TABLE requests (
     path TEXT NOT NULL,
     status TEXT NOT NULL CHECK (status IN ('pending', 'done'))
 );
-""" + "".join(_UPGRADES.values())
+""" + "".join(_UPGRADES[k] for k in (1, 2)) + _ROW_KEY_COLUMN + ";\n" + _UPGRADES[3]
 
 #: The cache of derived values (see the module docstring); not part of the record, so no schema version.
 _DERIVED = """

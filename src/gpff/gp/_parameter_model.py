@@ -200,7 +200,41 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
         self._check_config()
         X = _as_positions(positions, "positions")
         Y = _as_estimates(estimates, X.shape[0], "estimates")
-        data = aggregate(X, Y)
+        return self._fit(X, Y, aggregate(X, Y))
+
+    def fit_statistics(self, data: RepeatedMeasurements) -> ParameterModel:
+        """Fit from the sufficient statistics of the estimates instead of the estimates themselves.
+
+        The likelihood, the hyperparameters and the posterior depend on the data only through ``data``
+        (means, counts, within-position sum of squares): the result is that of :meth:`fit` on the raw
+        estimates ``data`` summarises, at the cost of n_u positions, not N estimates. The raw estimates
+        are not at hand, so ``positions_`` and ``estimates_`` hold each unique position and its mean
+        repeated ``counts`` times (N rows, in the order of ``data.positions``).
+
+        Parameters
+        ----------
+        data : RepeatedMeasurements
+            Unique positions (n_u, d) in m, means (n_u, nθ), counts (n_u,), sum of squares (nθ,) and
+            ``inverse`` (N,), e.g. ``numpy.repeat(numpy.arange(n_u), counts)``.
+
+        Returns
+        -------
+        self
+        """
+        self._check_config()
+        X = _as_positions(data.positions, "data.positions")
+        means = _as_estimates(data.means, X.shape[0], "data.means")
+        counts = np.asarray(data.counts)
+        if counts.shape != (X.shape[0],) or np.any(counts < 1):
+            raise ValueError(f"data.counts must be {X.shape[0]} positive integers, got shape {counts.shape}")
+        ss = np.asarray(data.sum_squares, dtype=float)
+        if ss.shape != (means.shape[1],) or not np.all(np.isfinite(ss)) or np.any(ss < 0):
+            raise ValueError(f"data.sum_squares must be {means.shape[1]} finite values >= 0, got {ss.tolist()}")
+        inverse = np.asarray(data.inverse, dtype=np.int64)
+        return self._fit(X[inverse], means[inverse], data)
+
+    def _fit(self, X: NDArray, Y: NDArray, data: RepeatedMeasurements) -> ParameterModel:
+        """Fit on raw data (N rows) summarised by ``data``."""
         specs = parameter_specs(self.kernel, self.mean, self.noise_variance, self.noise_variance_bounds, Y.shape[1])
         distinct = _distinct_positions(data.positions)
         if self.optimizer is not None and distinct < self.min_unique_positions:
