@@ -1,0 +1,241 @@
+"""Continuous learning at scale: row keys and per-position statistics of the store (schema 4).
+
+Oracles: the statistics are recomputed from the stored rows by a plain per-row loop (Python floats) and
+by gpff.gp.aggregate (two-pass); the likelihood from the stored statistics is compared with a literal
+dense evaluation on every row and with scikit-learn's GaussianProcessRegressor on every row.
+"""
+
+from __future__ import annotations
+
+import math
+import sqlite3
+
+import numpy as np
+import pytest
+import scipy.stats
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import RBF, WhiteKernel
+from sklearn.gaussian_process.kernels import ConstantKernel as C
+
+import gpff.campaign.engine as engine
+from gpff.campaign.check import check_campaign
+from gpff.campaign.engine import Campaign, CampaignError, repeated_measurements
+from gpff.campaign.store import STORE_NAME, Store
+from gpff.campaign.store_stats import row_key
+from gpff.gp import ParameterModel, aggregate, log_marginal_likelihood
+
+
+def _loop_statistics(store: Store) -> dict[tuple[float, ...], tuple[int, list[float], list[float], list, list]]:
+    """Per position: count, Σθ, Welford Σ(θ−mean)², min, max, one row at a time in id order (Python floats)."""
+    out: dict[tuple[float, ...], list] = {}
+    for e in store.estimates():
+        key = tuple(float(v) + 0.0 for v in e.position)
+        n, s, m2, lo, hi = out.get(key, (0, [0.0] * e.theta.size, [0.0] * e.theta.size, None, None))
+        y = [float(v) for v in e.theta]
+        delta = [yj - sj / max(n, 1) for yj, sj in zip(y, s)]
+        s = [sj + yj for sj, yj in zip(s, y)]
+        m2 = [mj + dj * (yj - sj / (n + 1)) for mj, dj, yj, sj in zip(m2, delta, y, s)]
+        lo = y if lo is None else [min(a, b) for a, b in zip(lo, y)]
+        hi = y if hi is None else [max(a, b) for a, b in zip(hi, y)]
+        out[key] = [n + 1, s, m2, lo, hi]
+    return {k: tuple(v) for k, v in out.items()}
+
+
+def _assert_statistics_are_the_rows(campaign: Campaign) -> None:
+    store = campaign.store
+    stats = store.position_statistics()
+    expected = _loop_statistics(store)
+    assert stats is not None and len(expected) == stats.positions.shape[0]
+    for i, p in enumerate(stats.positions):
+        n, s, m2, lo, hi = expected[tuple(p.tolist())]
+        assert stats.counts[i] == n
+        for got, want in (
+            (stats.sums[i], s),
+            (stats.sum_squares[i], m2),
+            (stats.minimum[i], lo),
+            (stats.maximum[i], hi),
+        ):
+            assert got.tolist() == want  # bit for bit
+    x, y = campaign.training_data()
+    two_pass = aggregate(x, y)
+    np.testing.assert_array_equal(stats.positions, two_pass.positions)
+    np.testing.assert_array_equal(stats.counts, two_pass.counts)
+    np.testing.assert_array_equal(stats.means, two_pass.means)  # Σθ added in the same order, divided alike
+    scale = np.maximum(two_pass.sum_squares, np.sum(y**2, axis=0) * 1e-16)
+    assert np.all(np.abs(stats.sum_squares.sum(axis=0) - two_pass.sum_squares) <= 1e-12 * scale)
+    assert store.gp_data_count() == x.shape[0]
+    report = check_campaign(campaign)
+    assert report.healthy, report.problems
+
+
+def _campaign(campaign_config, tmp_path) -> Campaign:
+    return Campaign.init(tmp_path / "c", campaign_config())
+
+
+def _rows(rng: np.random.Generator, positions: list[float], n: int) -> tuple[np.ndarray, np.ndarray]:
+    p = rng.choice(positions, size=n)
+    theta = np.column_stack([0.157 + 1e-3 * np.sin(8 * p), 1e-5 * (1 + p)]) + rng.normal(0, [1e-4, 1e-7], (n, 2))
+    return p[:, None], theta
+
+
+def _write(path, x, y) -> None:
+    np.savez(path, positions=x, estimates=y)
+
+
+def test_statistics_follow_appends_repeats_and_withdrawals_bit_for_bit(campaign_config, tmp_path):
+    rng = np.random.default_rng(3)
+    sites = [-0.2, -0.0, 0.0, 0.05, 0.1, 0.2, 0.25]  # -0.0 and 0.0 are one position, as numpy.unique has them
+    with _campaign(campaign_config, tmp_path) as c:
+        for name, n in (("a", 40), ("b", 25)):
+            _write(tmp_path / f"{name}.npz", *_rows(rng, sites, n))
+            c.append_file(tmp_path / f"{name}.npz")
+            _assert_statistics_are_the_rows(c)
+        x, y = c.training_data()
+        _write(tmp_path / "again.npz", x[:5], y[:5])  # rows already stored: refused, unless told
+        with pytest.raises(CampaignError, match="5 of its 5 estimate"):
+            c.append_file(tmp_path / "again.npz")
+        c.append_file(tmp_path / "again.npz", allow_repeats=True)
+        _assert_statistics_are_the_rows(c)
+        c.unappend_file(tmp_path / "a.npz", rows=(3, 17))
+        _assert_statistics_are_the_rows(c)
+        c.unappend_file(tmp_path / "again.npz")
+        _assert_statistics_are_the_rows(c)
+        withdrawn = tmp_path / "withdrawn-rows.npz"  # rows 3-17 of a.npz are no GP data: appending them is new
+        xa, ya = np.load(tmp_path / "a.npz")["positions"], np.load(tmp_path / "a.npz")["estimates"]
+        _write(withdrawn, xa[2:17], ya[2:17])
+        assert c.append_file(withdrawn) == 15
+        _assert_statistics_are_the_rows(c)
+        _write(tmp_path / "one-more.npz", xa[:1], ya[:1])  # row 1 of a.npz still is
+        with pytest.raises(CampaignError, match="1 of its 1 estimate"):
+            c.append_file(tmp_path / "one-more.npz")
+
+
+def test_likelihood_from_stored_statistics_equals_the_full_data_likelihood(campaign_config, tmp_path):
+    rng = np.random.default_rng(11)
+    kernel, noise = C(2e-6) * RBF(0.15), 3e-8
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "a.npz", *_rows(rng, [-0.2, -0.1, 0.0, 0.07, 0.15, 0.22], 37))
+        c.append_file(tmp_path / "a.npz")
+        data = repeated_measurements(c.store.position_statistics())
+        x, y = c.training_data()
+    assert data.n_total == 37 and data.n_unique == 6
+    full = kernel(x) + noise * np.eye(x.shape[0])
+    test_x = np.linspace(-0.25, 0.25, 9)[:, None]
+    for col in range(2):
+        ours = log_marginal_likelihood(kernel, data, noise, 0.0, column=col)
+        dense = scipy.stats.multivariate_normal(np.zeros(x.shape[0]), full).logpdf(y[:, col])
+        sk = GaussianProcessRegressor(kernel + WhiteKernel(noise), alpha=0.0, optimizer=None).fit(x, y[:, col])
+        assert abs(ours - dense) <= 1e-10 * abs(dense), (ours, dense)
+        assert abs(ours - sk.log_marginal_likelihood_value_) <= 1e-10 * abs(dense)
+        # the mean of the data is profiled out alike: the dense likelihood at μ̂ = 1ᵀΣ⁻¹y / 1ᵀΣ⁻¹1
+        one = np.ones(x.shape[0])
+        mu = float(one @ np.linalg.solve(full, y[:, col]) / (one @ np.linalg.solve(full, one)))
+        dense_mu = scipy.stats.multivariate_normal(np.full(x.shape[0], mu), full).logpdf(y[:, col])
+        assert abs(log_marginal_likelihood(kernel, data, noise, None, column=col) - dense_mu) <= 1e-10 * abs(dense_mu)
+    # predictions: the model fitted from the statistics, the literal posterior on every row, the model on the rows
+    fixed = {"noise_variance": noise, "noise_variance_bounds": "fixed", "optimizer": None}
+    model = ParameterModel([kernel, kernel], **fixed).fit_statistics(data)
+    on_rows = ParameterModel([kernel, kernel], **fixed).fit(x, y)
+    mean, std = model.predict(test_x, return_std=True)
+    ks = kernel(test_x, x)
+    literal_mean = ks @ np.linalg.solve(full, y)
+    literal_var = kernel.diag(test_x) - np.einsum("ij,ji->i", ks, np.linalg.solve(full, ks.T))
+    np.testing.assert_allclose(mean, literal_mean, rtol=1e-10, atol=1e-10 * np.abs(literal_mean).max())
+    np.testing.assert_allclose(std**2, np.column_stack([literal_var] * 2), rtol=1e-8)
+    mean_rows, std_rows = on_rows.predict(test_x, return_std=True)
+    np.testing.assert_allclose(mean, mean_rows, rtol=1e-12)
+    np.testing.assert_allclose(std, std_rows, rtol=1e-12)
+    np.testing.assert_allclose(model.log_marginal_likelihood_, on_rows.log_marginal_likelihood_, rtol=1e-12)
+
+
+def test_campaign_gps_fitted_from_statistics_agree_with_the_fit_on_the_rows(campaign_config, tmp_path, monkeypatch):
+    rng = np.random.default_rng(5)
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "a.npz", *_rows(rng, list(np.linspace(-0.25, 0.25, 9)), 60))
+        c.append_file(tmp_path / "a.npz")
+        assert c.gp_statistics() is None  # 60 estimates: fitted on the rows, as before
+        on_rows = c.parameter_model()
+        status_rows = c.status()
+    monkeypatch.setattr(engine, "FIT_FROM_ROWS_LIMIT", 10)
+    with Campaign.open(tmp_path / "c") as c:
+        assert c.gp_statistics() is not None
+        from_stats = c.parameter_model()
+        status_stats = c.status()  # kept one answered: same store state
+        assert status_stats == status_rows
+        from gpff.campaign.status import compute_status
+
+        computed = compute_status(c)
+        np.testing.assert_array_equal(c.training_positions(), np.unique(c.training_data()[0], axis=0))
+    np.testing.assert_allclose(from_stats.log_marginal_likelihood_, on_rows.log_marginal_likelihood_, rtol=1e-9)
+    q = np.linspace(-0.25, 0.25, 21)[:, None]
+    m1, s1 = from_stats.predict(q, return_std=True)
+    m0, s0 = on_rows.predict(q, return_std=True)
+    for col in range(m0.shape[1]):
+        np.testing.assert_allclose(m1[:, col], m0[:, col], rtol=1e-6, atol=1e-6 * np.abs(m0[:, col]).max())
+    np.testing.assert_allclose(s1, s0, rtol=1e-5)
+    assert computed["next_position"] == status_rows["next_position"]
+    for a, b in zip(computed["extrapolation"]["parameters"], status_rows["extrapolation"]["parameters"]):
+        assert math.isclose(a["spread"], b["spread"], rel_tol=1e-12) and a["flagged"] == b["flagged"]
+
+
+def _to_schema_3(directory) -> None:
+    """Make ``directory``'s store look as gpff wrote it with schema 3 (no row keys, no position statistics)."""
+    db = sqlite3.connect(directory / STORE_NAME)
+    db.execute("DROP INDEX estimates_row_key")
+    db.execute("DROP TABLE position_statistics")
+    db.execute("ALTER TABLE estimates DROP COLUMN row_key")
+    db.execute("UPDATE meta SET value = '3' WHERE key = 'schema_version'")
+    db.commit()
+    db.close()
+
+
+def test_a_schema_3_store_is_read_as_is_and_upgraded_by_its_first_append(campaign_config, tmp_path):
+    rng = np.random.default_rng(8)
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "a.npz", *_rows(rng, [-0.1, 0.0, 0.1, 0.2], 20))
+        c.append_file(tmp_path / "a.npz")
+        c.unappend_file(tmp_path / "a.npz", rows=(1, 4))
+        before = c.training_data()
+    _to_schema_3(tmp_path / "c")
+    with Campaign.open(tmp_path / "c", readonly=True) as c:
+        assert c.store.position_statistics() is None and c.status()["parameter_names"]
+        report = check_campaign(c)
+        assert report.healthy, report.problems
+        x, y = c.training_data()
+        np.testing.assert_array_equal(x, before[0])
+        np.testing.assert_array_equal(y, before[1])
+    with Campaign.open(tmp_path / "c") as c:
+        _write(tmp_path / "again.npz", x[:2], y[:2])  # the row check of an old store reads its rows
+        with pytest.raises(CampaignError, match="2 of its 2 estimate"):
+            c.append_file(tmp_path / "again.npz")
+        assert c.store._stored_version() == 3
+        _write(tmp_path / "b.npz", *_rows(rng, [0.0, 0.15], 6))
+        c.append_file(tmp_path / "b.npz")
+        assert c.store._stored_version() == 4
+        _assert_statistics_are_the_rows(c)
+        keys = dict(c.store.connection().execute("SELECT id, row_key FROM estimates"))
+        for i, p, t in c.store.connection().execute("SELECT id, position, theta FROM estimates"):
+            e = c.store._position(p, ""), c.store._array(t, "estimates")
+            assert keys[i] == row_key(*e)
+        with pytest.raises(CampaignError, match="2 of its 2 estimate"):  # now through the index
+            c.append_file(tmp_path / "again.npz")
+
+
+def test_check_reports_damaged_statistics_and_row_keys(campaign_config, tmp_path):
+    rng = np.random.default_rng(9)
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "a.npz", *_rows(rng, [-0.1, 0.0, 0.1], 12))
+        c.append_file(tmp_path / "a.npz")
+    db = sqlite3.connect(tmp_path / "c" / STORE_NAME)
+    db.execute(
+        "UPDATE position_statistics SET count = count + 1 WHERE rowid = (SELECT MIN(rowid) FROM position_statistics)"
+    )
+    db.execute("UPDATE estimates SET row_key = row_key + 1 WHERE id = 5")
+    db.execute("DELETE FROM position_statistics WHERE rowid = (SELECT MAX(rowid) FROM position_statistics)")
+    db.commit()
+    db.close()
+    with Campaign.open(tmp_path / "c", readonly=True) as c:
+        problems = check_campaign(c).problems
+    assert any("id 5: row_key" in p for p in problems), problems
+    assert any("count" in p and "differ" in p for p in problems), problems
+    assert any("missing; the estimates hold" in p for p in problems), problems
