@@ -25,6 +25,7 @@ from __future__ import annotations
 import os
 import shutil
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
@@ -453,3 +454,23 @@ def test_append_and_unappend_killed_at_any_line_change_all_or_nothing(tmp_path, 
     )
     assert True in unappended and False in unappended, unappended
     print(f"append kills committed: {appended}; unappend kills committed: {unappended}")
+
+
+def test_append_upgrading_a_schema_3_store_killed_at_any_line_all_or_nothing(tmp_path, campaign_config, store_dump):
+    """The upgrade to schema 4 (row keys computed, position statistics filled) commits with the append or not at all."""
+    base = tmp_path / "base"
+    with Campaign.init(base, campaign_config()) as campaign:
+        campaign.append_estimates(np.array([[0.01], [0.02], [0.01]]), np.array([[0.157, 1e-5], [0.158, 1.1e-5]] * 2)[:3])
+    db = sqlite3.connect(base / STORE_NAME)  # the store as gpff wrote it with schema 3
+    db.execute("DROP INDEX estimates_row_key")
+    db.execute("DROP TABLE position_statistics")
+    db.execute("ALTER TABLE estimates DROP COLUMN row_key")
+    db.execute("UPDATE meta SET value = '3' WHERE key = 'schema_version'")
+    db.commit()
+    db.close()
+    estimates = tmp_path / "est.csv"
+    estimates.write_text("0.012,0.157,1.1e-5\n0.01,0.158,1.2e-5\n")
+    appended = _all_or_nothing(tmp_path, base, "append-3", ("append", "{DIR}", str(estimates)), store_dump, 13)
+    assert True in appended and False in appended, appended
+    with Store.open(tmp_path / "append-3-uninterrupted") as store:
+        assert store.meta()["schema_version"] == str(SCHEMA_VERSION) and store.position_statistics().n_total == 5

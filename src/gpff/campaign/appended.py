@@ -180,9 +180,9 @@ def check_new_rows(
     store = campaign.store
     stored: dict[bytes, str] = {}
     if store._has_statistics():
-        from gpff.campaign.store_stats import row_key
+        from gpff.campaign.store_stats import row_keys
 
-        for i, _key, p, t, src in store.rows_with_keys([row_key(p, t) for p, t in pairs]):
+        for i, _key, p, t, src in store.rows_with_keys(row_keys(positions, estimates)):
             where = f"table estimates, id {i!r}"
             stored.setdefault(key(store._position(p, where), store._array(t, "estimates", where, 1)), str(src))
     else:

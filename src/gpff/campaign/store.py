@@ -40,6 +40,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from gpff.campaign.blobs import encode_array
 from gpff.campaign.store_history import _History
 from gpff.campaign.store_rows import (
@@ -53,7 +55,7 @@ from gpff.campaign.store_rows import (
     _RowReader,
 )
 from gpff.campaign.store_schema import _DERIVED, _SCHEMA, _UPGRADES, SCHEMA_VERSION, _check_version
-from gpff.campaign.store_stats import PositionStatistics, _Statistics, row_key
+from gpff.campaign.store_stats import PositionStatistics, _Statistics, row_keys
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -244,11 +246,14 @@ class Store(_RowReader, _History, _Statistics):
                 for r in records:
                     self._db.execute(sql, (r.step, _pos_json(r.position), encode_array(r.theta), r.source))
                 return
+            if not records:
+                return
+            keys = row_keys([r.position for r in records], [np.ravel(r.theta) for r in records])
             self._db.executemany(
                 keyed,
                 [
-                    (r.step, _pos_json(r.position), encode_array(r.theta), r.source, row_key(r.position, r.theta))
-                    for r in records
+                    (r.step, _pos_json(r.position), encode_array(r.theta), r.source, key)
+                    for r, key in zip(records, keys)
                 ],
             )
             self._update_statistics([r.position for r in records], [r.theta for r in records])

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from gpff.campaign.blobs import encode_array
 
-__all__ = ["PositionStatistics", "accumulate", "position_key", "row_key"]
+__all__ = ["PositionStatistics", "accumulate", "position_key", "row_key", "row_keys"]
 
 #: Keys per ``IN (...)`` query (below SQLite's smallest limit on bound parameters, 999).
 _CHUNK = 900
@@ -44,6 +44,21 @@ def row_key(position: ArrayLike, theta: ArrayLike) -> int:
     """
     raw = np.concatenate([np.asarray(position, dtype="<f8").ravel(), np.asarray(theta, dtype="<f8").ravel()])
     return int.from_bytes(hashlib.sha256(raw.tobytes()).digest()[:8], "little", signed=True)
+
+
+def row_keys(positions: ArrayLike, thetas: ArrayLike) -> list[int]:
+    """:func:`row_key` of every row of positions (n, d) and θ (n, nθ), at once."""
+    y = np.asarray(thetas, dtype="<f8")
+    n = y.shape[0] if y.ndim else 0
+    if n == 0:
+        return []
+    raw = np.ascontiguousarray(np.hstack([np.asarray(positions, dtype="<f8").reshape(n, -1), y.reshape(n, -1)]))
+    width, data = raw.shape[1] * 8, memoryview(raw.tobytes())
+    sha = hashlib.sha256
+    return [
+        int.from_bytes(sha(data[i : i + width]).digest()[:8], "little", signed=True)
+        for i in range(0, n * width, width)
+    ]
 
 
 def position_key(position: ArrayLike) -> bytes:
