@@ -88,6 +88,8 @@ def main() -> None:
         t_cli_first, _ = timed(lambda: subprocess.run(cli, check=True, stdout=subprocess.DEVNULL))  # computes, keeps
         t_cli_kept, _ = timed(lambda: subprocess.run(cli, check=True, stdout=subprocess.DEVNULL))
         with Campaign.open(directory) as c:
+            t_stats, _ = timed(c.gp_statistics)  # the store's part of a refit: counts and statistics read
+        with Campaign.open(directory) as c:
             t_fit, model = timed(c.parameter_model)
         with Campaign.open(directory) as c:  # computed as the first status after an append is (refit included)
             t_status_first, status = timed(lambda: compute_status(c))
@@ -125,6 +127,7 @@ def main() -> None:
             f"{t_old_fit / t_fit:>7.1f}  {verdict(t_fit, 1.0)}"
         )
         print("    baseline: Campaign.training_data + ParameterModel.fit on the 10⁶ decoded estimates")
+        print(f"    of which reading the statistics from the store: {t_stats:.3f} s (the rest: the hyperparameter fit)")
         for label, t in (
             ("status, first after the append (in process, refit)", t_status_first),
             ("status, kept (in process)", t_status_kept),

@@ -20,6 +20,7 @@ from sklearn.gaussian_process.kernels import ConstantKernel as C
 import gpff.campaign.engine as engine
 from gpff.campaign.check import check_campaign
 from gpff.campaign.engine import Campaign, CampaignError, repeated_measurements
+from gpff.campaign.status import compute_status
 from gpff.campaign.store import STORE_NAME, Store
 from gpff.campaign.store_stats import row_key
 from gpff.gp import ParameterModel, aggregate, log_marginal_likelihood
@@ -162,8 +163,6 @@ def test_campaign_gps_fitted_from_statistics_agree_with_the_fit_on_the_rows(camp
         from_stats = c.parameter_model()
         status_stats = c.status()  # kept one answered: same store state
         assert status_stats == status_rows
-        from gpff.campaign.status import compute_status
-
         computed = compute_status(c)
         np.testing.assert_array_equal(c.training_positions(), np.unique(c.training_data()[0], axis=0))
     np.testing.assert_allclose(from_stats.log_marginal_likelihood_, on_rows.log_marginal_likelihood_, rtol=1e-9)

@@ -56,8 +56,7 @@ def row_keys(positions: ArrayLike, thetas: ArrayLike) -> list[int]:
     width, data = raw.shape[1] * 8, memoryview(raw.tobytes())
     sha = hashlib.sha256
     return [
-        int.from_bytes(sha(data[i : i + width]).digest()[:8], "little", signed=True)
-        for i in range(0, n * width, width)
+        int.from_bytes(sha(data[i : i + width]).digest()[:8], "little", signed=True) for i in range(0, n * width, width)
     ]
 
 
@@ -269,7 +268,7 @@ class _Statistics:
         self._rebuild_statistics()
 
     # -- reading ------------------------------------------------------------------------------------
-    def _stored_statistics(self, keys: Iterable[bytes] | None = None) -> list[tuple[bytes, int, NDArray, ...]]:
+    def _stored_statistics(self, keys: Iterable[bytes] | None = None) -> list[tuple[Any, ...]]:
         """Rows of table position_statistics (of ``keys``, or all), decoded and checked."""
         sql = "SELECT position, count, sums, sum_squares, minimum, maximum FROM position_statistics"
         batches = [(sql + " ORDER BY position", ())] if keys is None else []
