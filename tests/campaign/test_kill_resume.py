@@ -207,6 +207,7 @@ def _complete_or_absent(directory: Path) -> bool:
             "decisions",
             "estimates",
             "meta",
+            "position_statistics",
             "requests",
             "trials",
             "withdrawals",

@@ -183,7 +183,7 @@ def _statistics_problems(store: Any, rows: list[tuple[Any, Any]], guarded: Calla
     if stored is None:
         return []
     out = []
-    found = {r[0]: r[1:] for r in stored}
+    found: dict[bytes, tuple[Any, ...]] = {r[0]: tuple(r[1:]) for r in stored}
     names = ("count", "sums", "sum_squares", "minimum", "maximum")
     for key in sorted(set(expected) | set(found)):
         where = f"table position_statistics, position {np.frombuffer(key, dtype='<f8').tolist()} m"
@@ -192,7 +192,8 @@ def _statistics_problems(store: Any, rows: list[tuple[Any, Any]], guarded: Calla
         elif key not in expected:
             out.append(f"{where}: records {found[key][0]} estimate(s), the estimates hold none that are GP data")
         else:
-            wrong = [n for n, a, b in zip(names, found[key], expected[key]) if not np.array_equal(a, b)]
+            pairs: list[tuple[Any, Any]] = list(zip(found[key], expected[key]))
+            wrong = [n for n, (a, b) in zip(names, pairs) if not np.array_equal(a, b)]
             if wrong:
                 out.append(f"{where}: {', '.join(wrong)} differ from those computed again from the estimates")
     return out

@@ -160,7 +160,7 @@ class _Accumulator:
             self.lo[s] = np.minimum(self.lo[s], v)
             self.hi[s] = np.maximum(self.hi[s], v)
 
-    def rows(self) -> list[tuple[bytes, int, bytes, bytes, bytes, bytes]]:
+    def rows(self) -> list[tuple[Any, ...]]:
         """The table rows of positions that hold estimates."""
         return [
             (key, int(self.counts[s]), *(encode_array(a[s]) for a in (self.sums, self.m2, self.lo, self.hi)))
@@ -239,7 +239,7 @@ class _Statistics:
             acc.add(keys, np.array(thetas))
             self._db.executemany("INSERT INTO position_statistics VALUES (?, ?, ?, ?, ?, ?)", acc.rows())
 
-    def _withdraw_statistics(self, ids: Sequence[int]) -> None:
+    def _withdraw_statistics(self, ids: list[int]) -> None:
         """Estimates ``ids`` were withdrawn: compute the statistics of their positions again."""
         if not self._has_statistics():
             return
