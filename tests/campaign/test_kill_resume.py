@@ -25,6 +25,7 @@ from __future__ import annotations
 import os
 import shutil
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
@@ -206,6 +207,7 @@ def _complete_or_absent(directory: Path) -> bool:
             "decisions",
             "estimates",
             "meta",
+            "position_statistics",
             "requests",
             "trials",
             "withdrawals",
@@ -312,7 +314,7 @@ def test_the_store_records_every_trial_and_decision(tmp_path, campaign_config):
 #: Kills `gpff campaign ingest DIR FILE` at its k-th line executed in the file exchange, the engine or the store.
 _KILL_INGEST = _KILL_AT_LINE.format(
     setup="import gpff.campaign.exchange as x, gpff.campaign.engine as e, gpff.campaign.store as s\n"
-    "import gpff.campaign.store_history as h, gpff.campaign.trials as tr\n"
+    "import gpff.campaign.store_history as h, gpff.campaign.trials as tr, gpff.campaign.store_stats as st\n"
     "from gpff.cli import main\n"
     "TRACED = lambda code: code.co_filename in (x.__file__, e.__file__, tr.__file__, s.__file__, h.__file__)",
     call="status = main(['campaign', 'ingest', sys.argv[2], sys.argv[3]])",
@@ -393,9 +395,9 @@ def test_ingest_killed_at_any_line_records_the_trial_whole_or_not_at_all(
 #: Kills `gpff campaign <command> ...` at its k-th line executed in the append/unappend code, the engine or the store.
 _KILL_APPEND = _KILL_AT_LINE.format(
     setup="import gpff.campaign.appended as a, gpff.campaign.engine as e, gpff.campaign.store as s\n"
-    "import gpff.campaign.store_history as h, gpff.campaign.trials as tr\n"
+    "import gpff.campaign.store_history as h, gpff.campaign.trials as tr, gpff.campaign.store_stats as st\n"
     "from gpff.cli import main\n"
-    "TRACED = lambda code: code.co_filename in (a.__file__, e.__file__, tr.__file__, s.__file__, h.__file__)",
+    "TRACED = lambda code: code.co_filename in (a.__file__, e.__file__, tr.__file__, s.__file__, h.__file__, st.__file__)",
     call="status = main(['campaign', *sys.argv[2:]])",
 )
 
@@ -453,3 +455,23 @@ def test_append_and_unappend_killed_at_any_line_change_all_or_nothing(tmp_path, 
     )
     assert True in unappended and False in unappended, unappended
     print(f"append kills committed: {appended}; unappend kills committed: {unappended}")
+
+
+def test_append_upgrading_a_schema_3_store_killed_at_any_line_all_or_nothing(tmp_path, campaign_config, store_dump):
+    """The upgrade to schema 4 (row keys computed, position statistics filled) commits with the append or not at all."""
+    base = tmp_path / "base"
+    with Campaign.init(base, campaign_config()) as campaign:
+        campaign.append_estimates(np.array([[0.01], [0.02], [0.01]]), np.array([[0.157, 1e-5], [0.158, 1.1e-5]] * 2)[:3])
+    db = sqlite3.connect(base / STORE_NAME)  # the store as gpff wrote it with schema 3
+    db.execute("DROP INDEX estimates_row_key")
+    db.execute("DROP TABLE position_statistics")
+    db.execute("ALTER TABLE estimates DROP COLUMN row_key")
+    db.execute("UPDATE meta SET value = '3' WHERE key = 'schema_version'")
+    db.commit()
+    db.close()
+    estimates = tmp_path / "est.csv"
+    estimates.write_text("0.012,0.157,1.1e-5\n0.01,0.158,1.2e-5\n")
+    appended = _all_or_nothing(tmp_path, base, "append-3", ("append", "{DIR}", str(estimates)), store_dump, 13)
+    assert True in appended and False in appended, appended
+    with Store.open(tmp_path / "append-3-uninterrupted") as store:
+        assert store.meta()["schema_version"] == str(SCHEMA_VERSION) and store.position_statistics().n_total == 5
