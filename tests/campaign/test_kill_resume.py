@@ -461,7 +461,9 @@ def test_append_upgrading_a_schema_3_store_killed_at_any_line_all_or_nothing(tmp
     """The upgrade to schema 4 (row keys computed, position statistics filled) commits with the append or not at all."""
     base = tmp_path / "base"
     with Campaign.init(base, campaign_config()) as campaign:
-        campaign.append_estimates(np.array([[0.01], [0.02], [0.01]]), np.array([[0.157, 1e-5], [0.158, 1.1e-5]] * 2)[:3])
+        campaign.append_estimates(
+            np.array([[0.01], [0.02], [0.01]]), np.array([[0.157, 1e-5], [0.158, 1.1e-5]] * 2)[:3]
+        )
     db = sqlite3.connect(base / STORE_NAME)  # the store as gpff wrote it with schema 3
     db.execute("DROP INDEX estimates_row_key")
     db.execute("DROP TABLE position_statistics")

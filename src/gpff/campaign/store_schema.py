@@ -57,7 +57,8 @@ CREATE TABLE IF NOT EXISTS position_statistics (
 #: SHA-256 of the row's position and θ as float64 (a signed integer), the key of the repeated-row check.
 _ROW_KEY_COLUMN = "ALTER TABLE estimates ADD COLUMN row_key INTEGER"
 
-_SCHEMA = """
+_SCHEMA = (
+    """
 CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE decisions (
     step INTEGER PRIMARY KEY,            -- 0-based index of the position in the campaign
@@ -96,7 +97,12 @@ CREATE TABLE requests (
     path TEXT NOT NULL,
     status TEXT NOT NULL CHECK (status IN ('pending', 'done'))
 );
-""" + "".join(_UPGRADES[k] for k in (1, 2)) + _ROW_KEY_COLUMN + ";\n" + _UPGRADES[3]
+"""
+    + "".join(_UPGRADES[k] for k in (1, 2))
+    + _ROW_KEY_COLUMN
+    + ";\n"
+    + _UPGRADES[3]
+)
 
 #: The cache of derived values (see the module docstring); not part of the record, so no schema version.
 _DERIVED = """
