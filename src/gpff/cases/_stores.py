@@ -9,20 +9,31 @@ without that mark is never touched.
 
 from __future__ import annotations
 
+import math
 import shutil
 import warnings
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from gpff.campaign.config import CampaignConfig, ConfigError, parse_config
 from gpff.campaign.engine import Campaign
 from gpff.campaign.store import STORE_NAME, Store
 
-__all__ = ["open_or_init", "run_keeping_warnings"]
+__all__ = ["basis_time_shift", "open_or_init", "run_keeping_warnings"]
 
-#: Name (and format tag) under which a store keeps the warnings its campaign raised (Store.keep_derived).
+#: Name (and format tag) under which a store keeps the warnings its campaign raised (Store.keep_derived);
+#: the name dates from CS1, the first user, and stays so that existing stores keep their warnings.
 _WARNINGS = ("gpff-cs1-warnings", "1")
+
+
+def basis_time_shift(shift: float, ts: float) -> Literal["none", "half_sample"]:
+    """``[basis] time_shift`` of a study's basis shift ``shift`` (s) at sampling time ``ts`` (s): 0 or ts/2 only."""
+    if shift == 0.0:
+        return "none"
+    if math.isclose(shift, 0.5 * ts, rel_tol=1e-12, abs_tol=0.0):
+        return "half_sample"
+    raise ValueError(f"a campaign supports a basis time shift of 0 or ts/2 = {0.5 * ts:g} s only, got {shift:g} s")
 
 
 def _stored_config(text: str) -> CampaignConfig | None:

@@ -73,7 +73,7 @@ def wirebonder_params(fields: Section, ts: float, key: str) -> WirebonderParams:
 def _check_wirebonder(cfg: Any, fields: Section, key: str) -> None:
     """Two reference axes, a 2-D domain inside the strokes, parameters the twin accepts."""
     params = wirebonder_params(fields, cfg.reference.ts, key)
-    axes = getattr(cfg.reference, "n_axes", 1)
+    axes = cfg.reference.n_axes
     if axes != 2:
         fail(
             (),

@@ -39,7 +39,7 @@ from gpff.campaign.config import (
     ILCConfig,
     StopConfig,
 )
-from gpff.cases._stores import open_or_init, run_keeping_warnings
+from gpff.cases._stores import basis_time_shift, open_or_init, run_keeping_warnings
 from gpff.cases.cs1.config import CS1Config
 
 __all__ = ["HEADER_MARK", "TrainingResult", "kernel_spec", "run_training_campaign", "training_config"]
@@ -106,14 +106,6 @@ def kernel_spec(name: str, signal_variance: float, length_scale: float, *, fixed
     return {"type": "reflective", "axes": [0], "center": 0.0, "normalized": name == "normalized", "base": base}
 
 
-def _time_shift(config: CS1Config) -> Literal["none", "half_sample"]:
-    if config.basis_time_shift == 0.0:
-        return "none"
-    if np.isclose(config.basis_time_shift, 0.5 * config.ts, rtol=1e-12, atol=0.0):
-        return "half_sample"
-    raise ValueError("a campaign supports basis_time_shift 0 or ts/2 only")
-
-
 def _beam_fields(config: CS1Config) -> BeamFields:
     beam = config.beam
     return BeamFields(**{f.name: getattr(beam, f.name) for f in dataclasses.fields(beam) if f.init})
@@ -169,7 +161,7 @@ def training_config(
             ts=config.ts,
             settle_time=config.settle_time,
         ),
-        basis=BasisConfig(derivatives=orders, time_shift=_time_shift(config)),
+        basis=BasisConfig(derivatives=orders, time_shift=basis_time_shift(config.basis_time_shift, config.ts)),
         model=BeamModelConfig(position=(float(config.model_position),), beam=beam),
         ilc=ILCConfig(trials=n, data_trials=(n, n), update=update),
         domain=DomainConfig(lower=(float(lo),), upper=(float(hi),), step=(float(config.candidate_step),)),

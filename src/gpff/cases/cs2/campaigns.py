@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable
 from contextlib import ExitStack
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
@@ -36,7 +36,7 @@ from gpff.campaign.config import (
     TermConfig,
 )
 from gpff.campaign.engine import Campaign
-from gpff.cases._stores import open_or_init, run_keeping_warnings
+from gpff.cases._stores import basis_time_shift, open_or_init, run_keeping_warnings
 from gpff.cases.cs2.choices import DESIGN_PARAMETERS, DESIGNS
 from gpff.cases.cs2.config import CS2Config
 from gpff.cases.cs2.training import Training, domain_section, gp_section
@@ -48,14 +48,6 @@ __all__ = ["campaign_config", "learn_campaign"]
 def _fields(config: CS2Config) -> WirebonderFields:  # type: ignore[valid-type]
     params = config.twin
     return WirebonderFields(**{f.name: getattr(params, f.name) for f in dataclasses.fields(params) if f.name != "ts"})
-
-
-def _time_shift(config: CS2Config) -> Literal["none", "half_sample"]:
-    if config.basis_time_shift == 0.0:
-        return "none"
-    if np.isclose(config.basis_time_shift, 0.5 * config.twin.ts, rtol=1e-12, atol=0.0):
-        return "half_sample"
-    raise ValueError("a CS2 campaign supports basis_time_shift 0 or ts/2 only")
 
 
 def campaign_config(config: CS2Config, driver: str) -> CampaignConfig:
@@ -80,7 +72,10 @@ def campaign_config(config: CS2Config, driver: str) -> CampaignConfig:
             ts=params.ts,
             settle_time=motion.settle_time,
         ),
-        basis=BasisConfig(terms=tuple(TermConfig(axis=a, order=n) for a, n in terms), time_shift=_time_shift(config)),
+        basis=BasisConfig(
+            terms=tuple(TermConfig(axis=a, order=n) for a, n in terms),
+            time_shift=basis_time_shift(config.basis_time_shift, config.twin.ts),
+        ),
         model=WirebonderModelConfig(wirebonder=fields),
         ilc=ILCConfig(trials=int(config.n_trials), data_trials=(int(first), int(last))),
         domain=domain_section(config),
