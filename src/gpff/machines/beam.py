@@ -304,10 +304,29 @@ class FlexibleBeam:
             raise ValueError(f"p must be one position (scalar or shape (1,)), got shape {pos.shape}")
         pos = pos.reshape(())
         a, b = self._modal_dynamics()
-        c = np.zeros((1, a.shape[0]))
-        c[0, 0] = 1.0
-        c[0, 2::2] = self.sensor_gains(pos)
-        return control.ss(a, b, c, np.zeros((1, 1)))
+        return control.ss(a, b, self.output_matrix(pos), np.zeros((1, 1)))
+
+    def output_matrix(self, p: ArrayLike) -> Array:
+        """Output row C(p) of :meth:`plant` at sensor positions ``p``: ``y = x_r + Σ c_i(p) q_i``.
+
+        Only C depends on the position (the modal A, B and D = 0 do not), so a sensor that moves during a
+        trial is the plant with C(p(t)) (:func:`gpff.machines.beam_moving.moving_sensor_loop`).
+
+        Parameters
+        ----------
+        p
+            Positions from the centre, shape (...), m, within :attr:`domain`.
+
+        Returns
+        -------
+        ndarray, shape (..., 1, 2 + 2·n_excited)
+            m per state unit (1 on x_r, c_i(p) in 1/√kg on each q_i, 0 on the velocities).
+        """
+        gains = self.sensor_gains(p)
+        c = np.zeros(gains.shape[:-1] + (1, 2 + 2 * gains.shape[-1]))
+        c[..., 0, 0] = 1.0
+        c[..., 0, 2::2] = gains
+        return c
 
     def controller(self) -> control.StateSpace:
         """Feedback: lead filter and gain, crossover ``bandwidth_hz`` on the rigid mass.
