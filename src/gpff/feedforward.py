@@ -14,9 +14,24 @@ feedforward of a new reference
   θ(p(t)) sample by sample, for long strokes whose position changes during the
   move (beyond the article);
 
-and its uncertainty: f at θ̄ ± k·σ and the pointwise standard deviation of f
-(:meth:`~PositionDependentFeedforward.bounds`), and feedforward signals from
-posterior samples of θ (:meth:`~PositionDependentFeedforward.samples`).
+and its uncertainty, at a frozen position or along the trajectory (``at="along"``): f at
+θ̄ ± k·σ and the pointwise standard deviation of f
+(:meth:`~PositionDependentFeedforward.bounds`), feedforward signals from joint posterior
+samples of θ (:meth:`~PositionDependentFeedforward.samples`) and a square-root factor of
+the covariance of f (:meth:`~PositionDependentFeedforward.covariance_factor`), which a loop
+model turns into the error envelope of the task (:func:`gpff.envelope.error_envelope`).
+
+**Along the trajectory, jointly.** θ(p(t)) at the positions a move visits is one draw of the
+parameter GPs over all of them: samples are drawn from the joint posterior over the move's
+distinct positions, exactly when there are at most ``max_positions`` of them (default 256).
+A long move visits far more (every sample of a stroke is a new position); then the joint draw
+is made at ``max_positions`` knots along the path -- its corners (where the motion reverses or
+turns by more than 45°) and points equally spaced in arc length -- and the deviation from the
+mean is interpolated linearly in arc length between knots (the mean θ̄(p(t)) is exact at every
+sample). The covariance this implies differs from the exact one by the interpolation error, small
+when the knot spacing is small against the kernels' length scales (in the tests, knots every
+8.7 mm against ℓ = 80 mm: 3e-5 of the largest variance of f); it costs one eigendecomposition
+of ``max_positions`` × ``max_positions`` per parameter instead of N × N.
 
 **Reference axes and position axes.** A reference is the motion relative to an
 operating position (as in a trial request): during the move the position is
@@ -40,6 +55,7 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from threadpoolctl import threadpool_limits
 
 from gpff.basis import Basis, sample_reference
 from gpff.basis._reference import Reference
@@ -47,16 +63,19 @@ from gpff.validation import finite_array, positive_scalar
 
 __all__ = ["FeedforwardBand", "PositionDependentFeedforward"]
 
+#: Default number of positions of the joint posterior draw along a trajectory (see the module docstring).
+MAX_PATH_POSITIONS = 256
+
 Array = NDArray[np.float64]
 
-#: Where along the move a frozen evaluation takes θ: the move's first or last sample, the middle of the stroke,
-#: or an explicit position (d,) in m.
-At = Literal["start", "middle", "end"] | ArrayLike
+#: Where along the move θ is taken: frozen at the move's first or last sample, the middle of the stroke or an
+#: explicit position (d,) in m; or ``"along"``: at p(t), sample by sample (not a frozen position).
+At = Literal["start", "middle", "end", "along"] | ArrayLike
 
 
 @dataclass(frozen=True)
 class FeedforwardBand:
-    """The feedforward of a task with its uncertainty at a frozen position (:meth:`PositionDependentFeedforward.bounds`).
+    """The feedforward of a task with its uncertainty (:meth:`PositionDependentFeedforward.bounds`).
 
     Attributes
     ----------
@@ -67,9 +86,9 @@ class FeedforwardBand:
     std : ndarray, shape (N,) or (N, n_axes)
         Pointwise posterior standard deviation of f, ``sqrt(Σ_l (K_mfc Ψ_l σ_l)²)`` (the parameter GPs are
         independent), N; ``mean ± k·std`` is the pointwise k-σ band.
-    position : ndarray, shape (d,)
-        The position θ was evaluated at, m.
-    theta, theta_std : ndarray, shape (nθ,)
+    position : ndarray, shape (d,) frozen, (N, d) along the trajectory
+        The position θ was evaluated at (at each sample), m.
+    theta, theta_std : ndarray, shape (nθ,) frozen, (N, nθ) along the trajectory
         θ̄ and σ there, each in its parameter's unit.
     k : float
         The multiple of σ.
@@ -210,12 +229,17 @@ class PositionDependentFeedforward:
                 )
         return P
 
+    def sampled_reference(self, reference: Reference, *, ts: float | None = None) -> Array:
+        """The reference sampled at the feedforward's sampling time, (N,) or (N, n_axes) in m (ts checked as in
+        :meth:`signal`): what a loop model is driven with."""
+        return sample_reference(reference, self._ts(reference, ts))
+
     def path(self, reference: Reference, position: ArrayLike, *, ts: float | None = None) -> Array:
         """The positions p(t) = position + M r(t) of a move, (N, d) in m (not checked against the domain)."""
         p0 = finite_array(position, "position", ndim=(0, 1)).reshape(-1)
         if p0.shape != (self.dim,):
             raise ValueError(f"position must have {self.dim} coordinate(s) (m), got {p0.size}")
-        r = sample_reference(reference, self._ts(reference, ts))
+        r = self.sampled_reference(reference, ts=ts)
         r = r.reshape(r.shape[0], -1)
         if r.shape[1] != self.n_axes:
             raise ValueError(
@@ -231,8 +255,13 @@ class PositionDependentFeedforward:
         """Where a frozen evaluation takes θ, (d,) m: the move's first sample, its last, the middle of the stroke
         (half way between the two), or ``at`` itself when it is a position."""
         if isinstance(at, str):
+            if at == "along":
+                raise ValueError(
+                    "at = 'along' is no frozen position: θ is then evaluated at p(t), sample by sample "
+                    "(along_trajectory); give 'start', 'middle', 'end' or a position (m)"
+                )
             if at not in ("start", "middle", "end"):
-                raise ValueError(f"at must be 'start', 'middle', 'end' or a position (m), got {at!r}")
+                raise ValueError(f"at must be 'start', 'middle', 'end', 'along' or a position (m), got {at!r}")
             P = self.path(reference, position, ts=ts)
             p = {"start": P[0], "end": P[-1], "middle": 0.5 * (P[0] + P[-1])}[at]
         else:
@@ -288,7 +317,8 @@ class PositionDependentFeedforward:
             r = 0, as a campaign's does, the move's start).
         at
             Where θ is evaluated (p*): ``"start"``, ``"middle"`` or ``"end"`` of the move (see
-            :meth:`frozen_position`), or an explicit position (d,) m.
+            :meth:`frozen_position`), or an explicit position (d,) m; ``"along"``: at p(t), sample by
+            sample (:meth:`along_trajectory`).
         ts
             Sampling time of a sampled reference, s (default: the one given at construction).
 
@@ -297,6 +327,8 @@ class PositionDependentFeedforward:
         ndarray, shape (N,) for one axis, (N, n_axes) otherwise
             f in N.
         """
+        if _is_along(at):
+            return self.along_trajectory(reference, position, ts=ts)
         p = self.frozen_position(reference, position, at, ts=ts)
         theta = np.asarray(self.model.predict(p[None, :]), dtype=float)[0]
         psi = self._psi(reference, ts)
@@ -305,12 +337,28 @@ class PositionDependentFeedforward:
     def bounds(
         self, reference: Reference, position: ArrayLike, k: float = 2.0, *, at: At = "start", ts: float | None = None
     ) -> FeedforwardBand:
-        """f at θ̄ and at θ̄ ± k·σ, and its pointwise std, at a frozen position (arguments as :meth:`signal`).
+        """f at θ̄ and at θ̄ ± k·σ, and its pointwise std (arguments as :meth:`signal`).
 
-        With a loop model the band predicts the error envelope of a task (the article's Fig. 12):
-        filter ``upper − mean`` through the process sensitivity.
+        Frozen at p* (``at`` = ``"start"``, ``"middle"``, ``"end"`` or a position), or with ``at="along"``
+        at p(t) sample by sample: θ̄(p(t)) ± k·σ(p(t)). With a loop model the band predicts the error
+        envelope of a task (the article's Fig. 12): :func:`gpff.envelope.error_envelope`.
         """
         kk = positive_scalar(k, "k", allow_zero=True)
+        if _is_along(at):
+            P = self.check_positions(self.path(reference, position, ts=ts), "the position along the move")
+            mean, std = self.model.predict(P, return_std=True)
+            th, sd = np.asarray(mean, dtype=float), np.asarray(std, dtype=float)
+            psi = self._kmfc(P)[:, :, None] * self._psi(reference, ts)  # (N, n_axes, nθ)
+            return FeedforwardBand(
+                mean=self._shape(np.einsum("nal,nl->na", psi, th)),
+                lower=self._shape(np.einsum("nal,nl->na", psi, th - kk * sd)),
+                upper=self._shape(np.einsum("nal,nl->na", psi, th + kk * sd)),
+                std=self._shape(np.sqrt(np.einsum("nal,nl->na", psi**2, sd**2))),
+                position=P,
+                theta=th,
+                theta_std=sd,
+                k=kk,
+            )
         p = self.frozen_position(reference, position, at, ts=ts)
         mean, std = self.model.predict(p[None, :], return_std=True)
         th, sd = np.asarray(mean, dtype=float)[0], np.asarray(std, dtype=float)[0]
@@ -335,28 +383,82 @@ class PositionDependentFeedforward:
         *,
         at: At = "start",
         ts: float | None = None,
+        max_positions: int | None = MAX_PATH_POSITIONS,
     ) -> Array:
-        """Feedforward signals from ``n`` posterior samples of θ at a frozen position (arguments as :meth:`signal`).
+        """Feedforward signals from ``n`` joint posterior samples of θ (arguments as :meth:`signal`).
 
-        θ is drawn jointly over the parameters (the GPs are independent) from its posterior at p*;
-        ``rng`` is an explicit :class:`numpy.random.Generator` or seed.
+        Frozen (``at`` = ``"start"``, ``"middle"``, ``"end"`` or a position): θ is drawn jointly over the
+        parameters (the GPs are independent) from its posterior at p*. Along the trajectory
+        (``at="along"``): each sample is one draw of θ(p(t)) jointly over the positions the move visits,
+        f_s(t) = K_mfc(p(t)) Ψ(r)(t) θ_s(p(t)) -- exact over at most ``max_positions`` distinct positions,
+        otherwise at ``max_positions`` knots along the path with linear interpolation in between (module
+        docstring; None: always exact, an N × N eigendecomposition per parameter). ``rng`` is an explicit
+        :class:`numpy.random.Generator` or seed.
 
         Returns
         -------
         ndarray, shape (n, N) for one axis, (n, N, n_axes) otherwise
             f in N, one signal per sample.
+
+        Raises
+        ------
+        ValueError
+            For bad arguments, and along the trajectory for a model without a joint posterior covariance
+            (``predict(..., return_cov=True)``, e.g. an :class:`gpff.export.ExportedModel`).
         """
         if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
             raise ValueError(f"n must be a positive int, got {n!r}")
         if rng is None:
             raise ValueError("rng must be a numpy.random.Generator or an int seed (explicit randomness)")
         gen = np.random.default_rng(rng)
+        if _is_along(at):
+            mean = np.asarray(self.along_trajectory(reference, position, ts=ts), dtype=float)
+            factor = self.covariance_factor(reference, position, at="along", ts=ts, max_positions=max_positions)
+            z = gen.standard_normal((int(n), factor.shape[-1]))
+            return mean[None, ...] + np.moveaxis(factor @ z.T, -1, 0)
         p = self.frozen_position(reference, position, at, ts=ts)
         mean, std = self.model.predict(p[None, :], return_std=True)
         thetas = np.asarray(mean)[0] + gen.standard_normal((int(n), self.n_parameters)) * np.asarray(std)[0]
         psi = self._kmfc(p[None, :])[0][None, :, None] * self._psi(reference, ts)
         f = np.einsum("nal,sl->sna", psi, thetas)
         return f[:, :, 0] if self.n_axes == 1 else f
+
+    def covariance_factor(
+        self,
+        reference: Reference,
+        position: ArrayLike,
+        *,
+        at: At = "start",
+        ts: float | None = None,
+        max_positions: int | None = MAX_PATH_POSITIONS,
+    ) -> Array:
+        """A square-root factor F of the posterior covariance of f: cov(f) = F Fᵀ (arguments as :meth:`samples`).
+
+        The posterior draws of :meth:`samples` are f̄ + F z with z standard normal. Filtered through a loop
+        model column by column (``loop.process_sensitivity(F)``) F gives the covariance of the servo error,
+        hence its pointwise std (:func:`gpff.envelope.error_envelope`). Frozen at p*: one column per
+        parameter, K_mfc(p*) Ψ_l σ_l(p*). Along the trajectory: for each parameter l the columns
+        K_mfc(p(t)) Ψ_l(t) R_l(t, j) with R_l Rₗᵀ the joint posterior covariance of θ_l(p(t)) (exact over at
+        most ``max_positions`` distinct positions, else from knots along the path, module docstring);
+        directions of zero variance are left out.
+
+        Returns
+        -------
+        ndarray, shape (N, m) for one axis, (N, n_axes, m) otherwise
+            N per unit normal deviate; m columns (nθ frozen; at most nθ · min(distinct positions,
+            ``max_positions``) along).
+        """
+        if not _is_along(at):
+            p = self.frozen_position(reference, position, at, ts=ts)
+            _, std = self.model.predict(p[None, :], return_std=True)
+            psi = self._kmfc(p[None, :])[0][None, :, None] * self._psi(reference, ts)  # (N, n_axes, nθ)
+            factor = psi * np.asarray(std, dtype=float)[0][None, None, :]
+            return factor[:, 0, :] if self.n_axes == 1 else factor
+        P = self.check_positions(self.path(reference, position, ts=ts), "the position along the move")
+        psi = self._kmfc(P)[:, :, None] * self._psi(reference, ts)  # (N, n_axes, nθ)
+        roots = _path_roots(self.model, P, _max_positions(max_positions))
+        factor = np.concatenate([psi[:, :, l, None] * R[:, None, :] for l, R in enumerate(roots)], axis=2)
+        return factor[:, 0, :] if self.n_axes == 1 else factor
 
     def along_trajectory(
         self,
@@ -396,3 +498,64 @@ class PositionDependentFeedforward:
         f = np.einsum("nal,nl->na", psi, np.asarray(mean, dtype=float))
         s = np.sqrt(np.einsum("nal,nl->na", psi**2, np.asarray(std, dtype=float) ** 2))
         return self._shape(f), self._shape(s)
+
+
+# ---------------------------------------------------------------------- the joint posterior along a path
+def _is_along(at: object) -> bool:
+    return isinstance(at, str) and at == "along"
+
+
+def _max_positions(value: int | None) -> int | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 2:
+        raise ValueError(
+            f"max_positions must be an int >= 2 (knots of the joint draw along the path) or None, got {value!r}"
+        )
+    return int(value)
+
+
+def _path_roots(model: Any, P: Array, max_positions: int | None) -> list[Array]:
+    """For each parameter l, R_l (N, m_l) with R_l R_lᵀ ≈ cov θ_l(P) (exact over at most ``max_positions`` knots).
+
+    Knots: the distinct positions of P when there are at most ``max_positions`` (or ``max_positions`` is None).
+    Otherwise the corners of the path -- samples where the direction of motion turns by more than 45° from
+    one (non-zero) step to the next, as where a move reverses: θ(p(s)) has a kink there -- and, for the rest
+    of ``max_positions``, points equally spaced in arc length s along the piecewise-linear path P; each
+    sample's row is the linear interpolation, in s, of the rows of its two neighbouring knots.
+    """
+    unique, inverse = np.unique(P, axis=0, return_inverse=True)
+    inverse = np.asarray(inverse).reshape(-1)
+    if max_positions is None or unique.shape[0] <= max_positions:
+        knots, lo, hi, w = unique, inverse, inverse, np.zeros(P.shape[0])
+    else:
+        steps = np.diff(P, axis=0)
+        length = np.linalg.norm(steps, axis=1)
+        s = np.concatenate([[0.0], np.cumsum(length)])
+        moving = np.flatnonzero(length > 0)
+        a, b = steps[moving[:-1]], steps[moving[1:]]
+        turn = np.einsum("ij,ij->i", a, b) < np.sqrt(0.5) * length[moving[:-1]] * length[moving[1:]]
+        corners = s[moving[1:][turn]]  # arc length of the sample where the direction turns
+        grid = np.unique(np.concatenate([corners, np.linspace(0.0, s[-1], max(2, max_positions - corners.size))]))
+        knots = np.column_stack([np.interp(grid, s, P[:, i]) for i in range(P.shape[1])])
+        hi = np.clip(np.searchsorted(grid, s, side="right"), 1, grid.size - 1)
+        lo = hi - 1
+        w = np.clip((s - grid[lo]) / (grid[hi] - grid[lo]), 0.0, 1.0)
+    try:
+        _, cov = model.predict(knots, return_cov=True)
+    except TypeError:
+        raise ValueError(
+            f"samples along the trajectory need the joint posterior covariance (predict(..., return_cov=True)), "
+            f"which {type(model).__name__} does not give; use the fitted gpff.gp.ParameterModel "
+            "(Campaign.feedforward()), or frozen samples (at='start', 'middle', 'end' or a position)"
+        ) from None
+    roots = []
+    for c in np.asarray(cov, dtype=float):
+        # One BLAS thread, as gpff.loop does: on a shared machine a second thread costs far more than it gains
+        # (measured: eigh of 256 x 256 in 0.06 s on one thread, 2.8 s on two busy ones).
+        with threadpool_limits(limits=1, user_api="blas"):
+            lam, vec = np.linalg.eigh(0.5 * (c + c.T))
+        keep = lam > max(float(lam[-1]), 0.0) * c.shape[0] * np.finfo(float).eps
+        root = vec[:, keep] * np.sqrt(lam[keep])  # (n_knots, m), root rootᵀ = cov without its null space
+        roots.append((1.0 - w)[:, None] * root[lo] + w[:, None] * root[hi])
+    return roots

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gpff.basis import time_major_hint
-from gpff.loop.closed_loop import ClosedLoop
+from gpff.loop.closed_loop import ClosedLoop, _blas_controller
 from gpff.loop.statespace import as_state_space, check_dimensions, close_loop, discretise, resolve_ts
 from gpff.loop.trial import Trial
 from gpff.validation import finite_array
@@ -212,6 +212,11 @@ class ScheduledOutputLoop:
 
     # ------------------------------------------------------------------ internals
     def _run(self, w: Array, f: Array) -> tuple[Array, Array, Array]:
+        """e, y, u (N, n_axes, K) from w = r − v and f (N, n_axes, K), on one BLAS thread (as ClosedLoop)."""
+        with _blas_controller().limit(limits=1, user_api="blas"):
+            return self._recursion(w, f)
+
+    def _recursion(self, w: Array, f: Array) -> tuple[Array, Array, Array]:
         """e, y, u (N, n_axes, K) from w = r − v and f (N, n_axes, K), zero initial state.
 
         The closed-loop recursion x[k+1] = A[k] x[k] + B [w; f][k], [e; y; u][k] = C[k] x[k] + D [w; f][k],
@@ -229,14 +234,12 @@ class ScheduledOutputLoop:
             a[:, :, :ng] += np.einsum("ij,bjn->bin", self._a_g, rows)
             c = np.broadcast_to(self._c0, (stop - start,) + self._c0.shape).copy()
             c[:, :, :ng] += np.einsum("ij,bjn->bin", self._c_g, rows)
-            bu = np.einsum("ij,bjk->bik", self._b, inputs[start:stop])
+            bu = self._b @ inputs[start:stop]
             states = np.empty((stop - start, self.n_states, k))
             for i in range(stop - start):
                 states[i] = x
                 x = a[i] @ x + bu[i]
-            out[start:stop] = np.einsum("bpn,bnk->bpk", c, states) + np.einsum(
-                "pj,bjk->bpk", self._d, inputs[start:stop]
-            )
+            out[start:stop] = c @ states + self._d @ inputs[start:stop]
         if not np.all(np.isfinite(out)):
             raise ValueError(
                 "the time-varying loop's simulation overflowed: the loop is unstable along this schedule of "
