@@ -184,6 +184,14 @@ def test_reference_axes_move_the_mapped_position_axes():
     np.testing.assert_allclose(kmfc.signal(r, [0.2, 0.1]), ff.signal(r, [0.2, 0.1]) * [1.2, 2.0], rtol=1e-12)
     with pytest.raises(ValueError, match="position_axes"):
         PositionDependentFeedforward(model, basis, position_axes=(0, 0))
+    # the joint covariance of both force channels along the path: Σ_l Ψ[t,a,l] cov_l(P_t, P_s) Ψ[s,b,l]
+    F = ff.covariance_factor(r, [0.2, 0.1], at="along")
+    _, cov = model.predict(P, return_cov=True)
+    exact = np.einsum("tal,lts,sbl->tasb", psi, cov, psi)
+    implied = np.einsum("taj,sbj->tasb", F, F)
+    assert F.shape[:2] == (30, 2) and np.max(np.abs(implied - exact)) < 1e-9 * np.max(np.abs(exact))
+    draws = ff.samples(r, [0.2, 0.1], 5, 0, at="along")
+    assert draws.shape == (5, 30, 2)
 
 
 # ---------------------------------------------------------------------- uncertainty along a trajectory

@@ -445,8 +445,9 @@ class PositionDependentFeedforward:
         Returns
         -------
         ndarray, shape (N, m) for one axis, (N, n_axes, m) otherwise
-            N per unit normal deviate; m columns (nθ frozen; at most nθ · min(distinct positions,
-            ``max_positions``) along).
+            N per unit normal deviate; m columns: nθ frozen; along, at most nθ × the number of knots (the
+            distinct positions, or ``max_positions`` -- more only for a path with more corners than that:
+            then every corner and the two ends).
         """
         if not _is_along(at):
             p = self.frozen_position(reference, position, at, ts=ts)

@@ -12,7 +12,7 @@ discretised once, as :class:`gpff.loop.ClosedLoop` does (zero-order hold of the 
 same A_G, B_G), and each sample uses its own output matrix. The signal conventions are those of
 :mod:`gpff.loop.closed_loop` (docs/method.md, 'Conventions'), at sample k::
 
-    e[k] = r[k] − v[k] − y[k],   u[k] = C(x_C[k], e[k]) + f[k],   y[k] = C_G[k] x_G[k] + D_G u[k]
+    e[k] = r[k] − v[k] − y[k],   u[k] = C_C x_C[k] + D_C e[k] + f[k],   y[k] = C_G[k] x_G[k] + D_G u[k]
     x_G[k+1] = A_G x_G[k] + B_G u[k],   x_C[k+1] = A_C x_C[k] + B_C e[k]
 
 from zero initial state (the algebraic loop through D_G D_C solved as in

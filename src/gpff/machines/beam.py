@@ -320,7 +320,7 @@ class FlexibleBeam:
         Returns
         -------
         ndarray, shape (..., 1, 2 + 2·n_excited)
-            m per state unit (1 on x_r, c_i(p) in 1/√kg on each q_i, 0 on the velocities).
+            Dimensionless on x_r (1), c_i(p) in 1/√kg on each modal coordinate q_i (√kg·m), 0 on the velocities.
         """
         gains = self.sensor_gains(p)
         c = np.zeros(gains.shape[:-1] + (1, 2 + 2 * gains.shape[-1]))
