@@ -51,7 +51,7 @@ def test_cs1_out_must_be_a_folder(tmp_path, capsys):
 
 
 def test_every_registered_case_has_a_command_module():
-    assert list(COMMANDS) == ["cs1", "cs2", "demo"]
+    assert list(COMMANDS) == ["cs1", "cs2", "demo", "study"]
     for name, module in COMMANDS.items():
         command = importlib.import_module(module)
         assert callable(command.add_parser) and callable(command.run), name

@@ -22,4 +22,5 @@ COMMANDS: dict[str, str] = {
     "cs1": "gpff.cases.cs1.command",
     "cs2": "gpff.cases.cs2.command",
     "demo": "gpff.cases.demo.command",
+    "study": "gpff.cases.study.command",
 }
