@@ -21,8 +21,8 @@ DESIGNS = ("grid", "max_variance", "mi")
 KERNEL_KINDS = ("symmetric", "plain")
 #: Every design with every kernel: ``<design>_<kernel>``.
 VARIANTS = tuple(f"{d}_{k}" for k in KERNEL_KINDS for d in DESIGNS)
-#: Runs of ``gpff study design`` without ``--runs`` (about 1.5 min on one core here, docs/design-study.md).
-DEFAULT_RUNS = 50
+#: Runs of ``gpff study design`` without ``--runs`` (about 80 s of one core here; docs/design-study.md, 'Runtime').
+DEFAULT_RUNS = 100
 #: Runs of ``--quick`` without ``--runs``.
 QUICK_RUNS = 3
 #: At most this many runs (each keeps its error curves in memory: about 24 kB per run).

@@ -22,6 +22,11 @@ def _colour(variant: str) -> str:
     return _COLOURS.get(variant.rpartition("_")[0], "0.4")
 
 
+def _tick(label: str) -> str:
+    """A variant's words on two short lines (e.g. "MI\nsymmetric")."""
+    return label.replace(" kernel", "").replace(", ", "\n")
+
+
 def _boxes(ax: Any, data: list[np.ndarray], names: list[str], labels: Mapping[str, str]) -> None:
     box = ax.boxplot(data, widths=0.55, patch_artist=True, showfliers=False)
     for patch, v in zip(box["boxes"], names):
@@ -30,7 +35,7 @@ def _boxes(ax: Any, data: list[np.ndarray], names: list[str], labels: Mapping[st
     rng = np.random.default_rng(0)  # a fixed jitter, so the figure is the same each time
     for i, d in enumerate(data, start=1):
         ax.plot(i + rng.uniform(-0.12, 0.12, d.size), d, ".", color="k", ms=3, alpha=0.6)
-    ax.set_xticks(range(1, len(names) + 1), [labels[v].replace(", ", "\n") for v in names], fontsize=7)
+    ax.set_xticks(range(1, len(names) + 1), [_tick(labels[v]) for v in names], fontsize=8)
     ax.grid(axis="y", alpha=0.3)
 
 
@@ -48,6 +53,7 @@ def box_figure(metrics: Mapping[str, Any], metric: str, ylabel: str) -> Figure:
     left.set_ylabel(ylabel)
     _boxes(right, [(d / np.median(d) - 1.0) * 1e6 for d in data], names, metrics["labels"])
     right.axhline(0.0, color="k", lw=0.8)
+    right.set_yscale("symlog", linthresh=100.0)  # linear within ±100 ppm, logarithmic beyond
     right.set_ylabel("run / median of its variant − 1 [ppm]")
     fig.tight_layout()
     return fig
@@ -69,10 +75,9 @@ def ratio_figure(metrics: Mapping[str, Any], metric: str = "worst_case_error_m")
     for i, d in enumerate(data, start=1):
         ax.plot(np.full(d.size, float(i)), d, "_", color="k", ms=8, alpha=0.6)
     ax.axhline(1.0, color="k", lw=0.8)
-    ax.set_xticks(range(1, len(names) + 1), [metrics["labels"][v].replace(", ", "\n") for v in names], fontsize=8)
+    ax.set_xticks(range(1, len(names) + 1), [_tick(metrics["labels"][v]) for v in names], fontsize=8)
     ax.set_ylabel(f"ratio to {metrics['labels'][best]}")
-    ax.set_yscale("log")
-    ax.grid(axis="y", alpha=0.3, which="both")
+    ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     return fig
 
