@@ -208,3 +208,13 @@ def test_report_is_written_from_the_metrics(small_study, tmp_path):
     assert text.count("data:image/png;base64,") == len(FIGURES)
     with pytest.raises(ValueError, match="design study"):
         write_design_study_report({"claims": {}}, tmp_path)
+
+
+def test_winner_by_kernel_compares_the_designs_of_one_kernel(small_study):
+    m = small_study.metrics
+    for kind in ("symmetric", "plain"):
+        verdict = m["winner_by_kernel"][kind]["worst_case_error_m"]
+        members = [verdict["variant"], *verdict["versus"]]
+        assert sorted(members) == sorted(v for v in VARIANTS if v.endswith(f"_{kind}"))
+        medians = {v: m["variant"][v]["worst_case_error_m"]["summary"]["median"] for v in members}
+        assert medians[verdict["variant"]] == min(medians.values())

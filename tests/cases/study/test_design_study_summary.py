@@ -72,3 +72,12 @@ def test_winner_ties_go_to_the_first_variant_in_order_and_are_named():
 def test_winner_order_must_name_every_variant():
     with pytest.raises(ValueError, match="every variant"):
         winner({"a": [1.0], "b": [2.0]}, order=["a"])
+
+
+def test_statement_names_variants_that_tie_with_the_runner_up_once():
+    values = {"grid": [1.0, 1.0], "maxvar": [2.0, 2.0], "mi": [2.0, 2.0]}
+    w = winner(values)
+    assert w["runner_up"] == "maxvar"
+    assert "the next best, maxvar (tied with mi), is 100 % higher" in w["statement"]
+    assert "; the worst," not in w["statement"]
+    assert "median ratio 2," in w["statement"]

@@ -163,5 +163,7 @@ def run(args: argparse.Namespace) -> int:
             f"[{w['q1'] * 1e6:.4f}, {w['q3'] * 1e6:.4f}], ends median {e['median'] * 1e6:.4f} um"
         )
     print(f"  {result.metrics['winner']['worst_case_error_m']['statement']}")
+    for kind, verdict in result.metrics["winner_by_kernel"].items():
+        print(f"  among the {kind}-kernel designs: {verdict['worst_case_error_m']['statement']}")
     print(f"  study {result.metrics['runtime_s']:.1f} s, total {time.perf_counter() - start:.1f} s")
     return 0

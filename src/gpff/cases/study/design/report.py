@@ -31,7 +31,7 @@ _WHAT = {
 
 
 def _um(value: float) -> str:
-    return f"{float(value) * 1e6:.4g}"
+    return f"{float(value) * 1e6:.6g}"
 
 
 def _mm_list(ps: Any) -> str:
@@ -68,6 +68,8 @@ def write_design_study_report(metrics: Mapping[str, Any], out_dir: str | Path) -
     r.heading(SECTIONS[0])
     for m in ("worst_case_error_m", "end_error_m", "mean_error_m"):
         r.paragraph(f"{_WHAT[m].capitalize()}: {metrics['winner'][m]['statement']}", note=m == "worst_case_error_m")
+    for kind, verdict in metrics["winner_by_kernel"].items():
+        r.paragraph(f"Among the designs with the {kind} kernel: {verdict['worst_case_error_m']['statement']}")
     f = metrics["findings"]
     if f["identical_designs"]:
         r.paragraph(

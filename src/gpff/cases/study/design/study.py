@@ -11,6 +11,8 @@ Keys of ``DesignStudyResult.metrics`` (SI units; arrays as lists; R runs, n eval
   counts); ``error_2norm_m``: ``median``, ``q1``, ``q3`` over the runs at every position (n,);
 - ``winner``: per metric (``worst_case_error_m``, ``end_error_m``, ``mean_error_m``) the
   :func:`~gpff.cases.study.design.summary.winner` record (its ``statement`` is the verdict);
+  ``winner_by_kernel``: the same among the three designs of each kernel (the article's question:
+  which design, for a given kernel);
 - ``hyperparameters``: per kernel ``signal_variance``, ``length_scale_m``, ``noise_variance`` (R,)
   and ``length_scale_at_bound`` (fraction of runs with ℓ on a bound of AutoBounds);
 - ``acceleration_parameter_kg`` (R,); ``reference``: the optimum of the basis and local ILCBF
@@ -256,6 +258,13 @@ def _metrics(config: DesignStudyConfig, sweep: SweepData, runs: list[RunResult],
         "mean_error_m": "mean error",
     }
     verdicts = {m: winner({n: values[n][m] for n in names}, names, labels, what[m]) for m in METRICS}
+    by_kernel = {
+        kind: {
+            m: winner({n: values[n][m] for n in names if n.endswith(f"_{kind}")}, None, labels, what[m])
+            for m in METRICS
+        }
+        for kind in KERNEL_KINDS
+    }
     hyper = np.array([r.hyperparameters for r in runs])  # (R, kernels, 3)
     bounds = AutoBounds().length_scale
     dom_lo, dom_hi = config.cs1.beam.domain
@@ -280,6 +289,7 @@ def _metrics(config: DesignStudyConfig, sweep: SweepData, runs: list[RunResult],
         "positions_m": x,
         "variant": per_variant,
         "winner": verdicts,
+        "winner_by_kernel": by_kernel,
         "hyperparameters": hyperparameters,
         "acceleration_parameter_kg": np.array([r.acceleration for r in runs]),
         "reference": {

@@ -162,7 +162,7 @@ def winner(
         "tied": tied,
         "runner_up": runner_up,
         "versus": versus,
-        "statement": _statement(best_name, tied, runner_up, versus, words, what, len(_values(values[best_name]))),
+        "statement": _statement(best_name, tied, runner_up, versus, words, what, len(_values(values[best_name])), rtol),
     }
 
 
@@ -174,6 +174,7 @@ def _statement(
     words: Mapping[str, str],
     what: str,
     runs: int,
+    rtol: float = TIE_RTOL,
 ) -> str:
     head = f"{words[best]} has the lowest median {what} over {runs} run{'s' if runs != 1 else ''}"
     if tied:
@@ -181,11 +182,23 @@ def _statement(
     if runner_up is None:
         return head + "; every variant ties."
     v = versus[runner_up]
-    worst = max((n for n in versus if n not in tied), key=lambda n: versus[n]["median_excess"])
-    w = versus[worst]
-    return (
-        f"{head}: the next best, {words[runner_up]}, is {100 * v['median_excess']:.3g} % higher at the median, "
-        f"and the winner is lower in {100 * v['wins']:.0f} % of the paired runs (median ratio "
-        f"{v['ratio_median']:.4g}, sign test p = {v['sign_test_p']:.2g}); the worst, {words[worst]}, is "
-        f"{100 * w['median_excess']:.3g} % higher."
+
+    def ties_runner_up(name: str) -> bool:
+        a, b = versus[name]["median"], v["median"]
+        return abs(a - b) <= rtol * max(a, b)
+
+    rest = [n for n in versus if n not in tied and n != runner_up]
+    with_runner_up = [n for n in rest if ties_runner_up(n)]
+    others = [n for n in rest if not ties_runner_up(n)]
+    second = words[runner_up] + (
+        " (tied with " + ", ".join(words[n] for n in with_runner_up) + ")" if with_runner_up else ""
     )
+    text = (
+        f"{head}: the next best, {second}, is {100 * v['median_excess']:.3g} % higher at the median, and the "
+        f"winner is lower in {100 * v['wins']:.0f} % of the paired runs (median ratio {v['ratio_median']:.6g}, "
+        f"sign test p = {v['sign_test_p']:.2g})"
+    )
+    if not others:
+        return text + "."
+    worst = max(others, key=lambda n: versus[n]["median_excess"])
+    return text + f"; the worst, {words[worst]}, is {100 * versus[worst]['median_excess']:.3g} % higher."
