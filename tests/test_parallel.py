@@ -33,3 +33,17 @@ def test_progress_counts_every_task() -> None:
 def test_jobs_must_be_a_positive_integer(jobs: object) -> None:
     with pytest.raises(ValueError, match="jobs must be a positive integer"):
         map_tasks(seeded_draw, [1], jobs=jobs)  # type: ignore[arg-type]
+
+
+def fails_on_two(value: int) -> int:
+    if value == 2:
+        raise ValueError("two is refused")
+    return value
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_failing_task_is_reraised_with_a_note_naming_it(jobs: int) -> None:
+    with pytest.raises(ValueError, match="two is refused") as info:
+        map_tasks(fails_on_two, [1, 2, 3], jobs=jobs)
+    notes = getattr(info.value, "__notes__", [])
+    assert any("task 1 of 3" in n and "fails_on_two(2)" in n for n in notes), notes
