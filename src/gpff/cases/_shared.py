@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["jsonable", "positive_int", "say", "write_json"]
+__all__ = ["connect_scheduler", "jsonable", "positive_int", "say", "scheduler_address", "write_json"]
 
 
 def jsonable(value: Any) -> Any:
@@ -62,3 +62,29 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
     return value
+
+
+def scheduler_address(text: str) -> str:
+    """``argparse`` type: a Dask scheduler address (``--scheduler``, :func:`gpff.parallel.check_scheduler_address`)."""
+    from gpff.parallel import check_scheduler_address
+
+    try:
+        return check_scheduler_address(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def connect_scheduler(address: str | None) -> str | None:
+    """Check ``--scheduler`` before a study starts (Dask installed, the scheduler answering); None passes.
+
+    A study whose sweep comes after minutes of learning fails at once instead. Raises ValueError when
+    Dask is missing and ConnectionError when no scheduler answers (the command line's exit status 2).
+    """
+    if address is None:
+        return None
+    from gpff.parallel import check_scheduler
+
+    try:
+        return check_scheduler(address)
+    except ImportError as exc:
+        raise ValueError(str(exc)) from None

@@ -16,9 +16,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from gpff.cases._shared import connect_scheduler, scheduler_address, write_json
 from gpff.cases._shared import positive_int as _positive_int
 from gpff.cases._shared import say as _say
-from gpff.cases._shared import write_json
 from gpff.cases.cs1.choices import KERNELS, QUICK_EVALUATION_STEP
 
 __all__ = ["add_parser", "run", "write_json"]
@@ -50,6 +50,15 @@ def add_parser(subparsers: Any) -> None:
         default=1,
         metavar="N",
         help="worker processes for the evaluation sweep (default 1; results do not depend on it)",
+    )
+    p.add_argument(
+        "--scheduler",
+        type=scheduler_address,
+        default=None,
+        metavar="ADDRESS",
+        help="run the evaluation sweep on the Dask cluster whose scheduler is at ADDRESS (tcp://host:port, "
+        'as `dask scheduler` prints; needs the dask extra, pip install "gpff[dask]"); excludes --jobs > 1; '
+        "results do not depend on it",
     )
     p.add_argument(
         "--quick",
@@ -107,10 +116,23 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file; give a folder for metrics.json, report.html and figures/")
+    if args.scheduler is not None and args.jobs > 1:
+        raise ValueError(
+            f"--scheduler {args.scheduler} runs the evaluation sweep on the Dask cluster and --jobs {args.jobs} "
+            "in local processes: give one of them"
+        )
+    connect_scheduler(args.scheduler)  # now, not after the learning
     n = int(config.evaluation_positions.size)
-    _say(f"gpff cs1: learning, design and evaluation at {n} positions ({args.jobs} job(s))")
+    where = f"on the Dask cluster at {args.scheduler}" if args.scheduler else f"{args.jobs} job(s)"
+    _say(f"gpff cs1: learning, design and evaluation at {n} positions ({where})")
     with ExitStack() as bars:
-        result = run_cs1(config, jobs=args.jobs, progress=_evaluation_bar(n, bars), campaign_dir=out / "campaigns")
+        result = run_cs1(
+            config,
+            jobs=args.jobs,
+            progress=_evaluation_bar(n, bars),
+            campaign_dir=out / "campaigns",
+            scheduler=args.scheduler,
+        )
     write_json(result.metrics, out / "metrics.json")
     _say("gpff cs1: rendering the report")
     rendering = time.perf_counter()

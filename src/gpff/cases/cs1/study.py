@@ -81,6 +81,7 @@ def run_cs1(
     jobs: int = 1,
     progress: Callable[[int], None] | None = None,
     campaign_dir: Path | None = None,
+    scheduler: str | None = None,
 ) -> CS1Result:
     """Run CS1: centre ILC, grid and MI training campaigns, GPs, the evaluation sweep, the claims.
 
@@ -95,6 +96,9 @@ def run_cs1(
     campaign_dir
         Folder for the training campaigns' stores (``grid/``, ``mi-<kernel>/``);
         None runs them in a temporary folder.
+    scheduler
+        Address of a Dask scheduler (``tcp://host:port``; the ``dask`` extra): the evaluation sweep runs
+        on its workers (``jobs`` is then not used); results do not depend on it. None: here.
 
     Returns
     -------
@@ -124,7 +128,7 @@ def run_cs1(
         dd_model = _datadriven_gp(config, campaign_dir, kernels[config.kernel], snap)
         focus = sweep_chunk(config, [config.focus_position], setup)
     trained = time.perf_counter()
-    sweep = run_sweep(config, config.evaluation_positions, jobs=jobs, progress=progress)
+    sweep = run_sweep(config, config.evaluation_positions, jobs=jobs, progress=progress, scheduler=scheduler)
     swept = time.perf_counter()
     metrics = _metrics(config, setup, centre, sweep, focus, kernels, dd_model, acc, snap, ilc_var)
     metrics["runtime_s"] = time.perf_counter() - started
@@ -132,6 +136,7 @@ def run_cs1(
         "learning_and_design": trained - started,
         "evaluation_sweep": swept - trained,
         "jobs": int(jobs),
+        "scheduler": "local" if scheduler is None else scheduler,
         "evaluation_positions": int(sweep.positions.size),
     }
     plain = jsonable(metrics)

@@ -10,16 +10,16 @@ At each position p the sweep records, from the true loop at p,
   measured error 2-norm per trial;
 * the optimum of this basis, ``θ* = argmin_θ ‖S r − J θ‖`` (least squares).
 
-Positions are independent, so they are computed in chunks, optionally in
-worker processes; BLAS runs single-threaded inside the sweep, so the results
-are bit-identical for any number of jobs.
+Positions are independent, so they are computed in chunks, here, in worker
+processes or on a Dask cluster (:func:`gpff.parallel.map_tasks`); BLAS runs
+single-threaded inside the sweep, so the results are bit-identical for any
+number of jobs and on any cluster.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,6 +30,7 @@ from threadpoolctl import threadpool_limits
 
 from gpff.cases.cs1.config import CS1Config
 from gpff.cases.cs1.setup import Setup
+from gpff.parallel import map_tasks
 
 __all__ = ["SweepData", "run_sweep", "sweep_chunk"]
 
@@ -129,13 +130,25 @@ def _one_position(setup: Setup, position: float) -> tuple[Any, ...]:
     return position, sr, j, history.theta[-1], history.error_2norm, optimum, fixed, rho
 
 
+#: Chunks of a sweep on a Dask cluster (whose size is not known here): enough for a few dozen workers,
+#: few enough that building a :class:`Setup` per chunk (0.1 s; a position takes 35 ms) stays small.
+CLUSTER_CHUNKS = 40
+
+
+def _sweep_task(task: tuple[CS1Config, Array, Setup | None]) -> SweepData:
+    """One chunk of :func:`run_sweep` (a task of :func:`gpff.parallel.map_tasks`)."""
+    config, chunk, setup = task
+    return sweep_chunk(config, chunk, setup)
+
+
 def run_sweep(
     config: CS1Config,
     positions: Array,
     jobs: int = 1,
     progress: Callable[[int], None] | None = None,
+    scheduler: str | None = None,
 ) -> SweepData:
-    """Evaluate every position, in ``jobs`` worker processes (1: in this process).
+    """Evaluate every position, here, in ``jobs`` worker processes or on a Dask cluster.
 
     Parameters
     ----------
@@ -144,36 +157,36 @@ def run_sweep(
     positions : ndarray, shape (n,)
         Positions, m.
     jobs
-        Worker processes (``concurrent.futures.ProcessPoolExecutor``), >= 1.
+        Worker processes (joblib, :func:`gpff.parallel.map_tasks`), >= 1; 1 runs here.
     progress
         Called with the number of positions done after every chunk (e.g.
         :meth:`gpff.progress.ProgressBar.update_to`).
+    scheduler
+        Address of a Dask scheduler (``tcp://host:port``; the ``dask`` extra): the chunks run on its
+        workers, ``jobs`` is then not used.
 
     Returns
     -------
     SweepData
-        In the order of ``positions``; identical for every ``jobs``.
+        In the order of ``positions``; identical for every ``jobs`` and on a cluster.
     """
     if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1:
         raise ValueError(f"jobs must be a positive integer number of processes, got {jobs!r}")
     pos = np.asarray(positions, dtype=float)
     # ~20 chunks for a smooth progress display, at least 4 per worker for balance
-    size = max(1, math.ceil(pos.size / max(20, 4 * int(jobs))))
+    n_chunks = CLUSTER_CHUNKS if scheduler is not None else max(20, 4 * int(jobs))
+    size = max(1, math.ceil(pos.size / n_chunks))
     chunks = [pos[i : i + size] for i in range(0, pos.size, size)]
     report = progress or (lambda _done: None)
-    parts: list[SweepData] = []
-    if jobs == 1:
+    setup = None
+    if jobs == 1 and scheduler is None:  # in this process: one Setup for every chunk
         with threadpool_limits(limits=1, user_api="blas"):
             setup = Setup(config)
-        for chunk in chunks:
-            parts.append(sweep_chunk(config, chunk, setup))
-            report(sum(p.positions.size for p in parts))
-        return SweepData.concatenate(parts)
-    with ProcessPoolExecutor(max_workers=int(jobs)) as pool:
-        futures = [pool.submit(sweep_chunk, config, chunk) for chunk in chunks]
-        done = 0
-        for future in futures:  # in submission order: the result order is fixed
-            parts.append(future.result())
-            done += parts[-1].positions.size
-            report(done)
+    parts = map_tasks(
+        _sweep_task,
+        [(config, chunk, setup) for chunk in chunks],
+        jobs=int(jobs),
+        scheduler=scheduler,
+        progress=lambda done: report(min(done * size, pos.size)),  # chunks are of `size`, the last one shorter
+    )
     return SweepData.concatenate(parts)

@@ -15,7 +15,7 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
-from gpff.cases._shared import positive_int, say, write_json
+from gpff.cases._shared import connect_scheduler, positive_int, say, scheduler_address, write_json
 from gpff.cases.cs2.choices import DESIGNS, QUICK
 
 __all__ = ["add_parser", "run"]
@@ -39,6 +39,16 @@ def add_parser(subparsers: Any) -> None:
         metavar="N",
         help="worker processes for the two designs' learning and the test positions (default 1; results do not "
         "depend on it)",
+    )
+    p.add_argument(
+        "--scheduler",
+        type=scheduler_address,
+        default=None,
+        metavar="ADDRESS",
+        help="run the evaluation at the test positions on the Dask cluster whose scheduler is at ADDRESS "
+        '(tcp://host:port, as `dask scheduler` prints; needs the dask extra, pip install "gpff[dask]"); the two '
+        "designs' learning writes its stores into --out and stays here, in --jobs processes; results do not "
+        "depend on it",
     )
     p.add_argument(
         "--design",
@@ -90,9 +100,13 @@ def run(args: argparse.Namespace) -> int:
         config = replace(config, default_design=args.design)
     if args.quick:
         config = config.quick()
-    say(f"gpff cs2: {config.n_positions} positions per design, {config.n_trials} trials each ({args.jobs} job(s))")
+    connect_scheduler(args.scheduler)  # now, not after the learning
+    where = f"{args.jobs} job(s)" + (f", evaluation on the Dask cluster at {args.scheduler}" if args.scheduler else "")
+    say(f"gpff cs2: {config.n_positions} positions per design, {config.n_trials} trials each ({where})")
     with ExitStack() as bars:
-        result = run_cs2(config, jobs=args.jobs, progress=_bars(bars), campaign_dir=out / "campaigns")
+        result = run_cs2(
+            config, jobs=args.jobs, progress=_bars(bars), campaign_dir=out / "campaigns", scheduler=args.scheduler
+        )
     say("gpff cs2: rendering the report")
     rendering = time.perf_counter()
     page = write_cs2_report(result.metrics, out)

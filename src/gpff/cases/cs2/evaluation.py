@@ -20,14 +20,14 @@ Each θ is run ``eval_trials`` times on the noisy twin (the experiment: measurem
 trial-varying disturbances; every method at p sees the same draws, seeded for evaluation at p) and
 once on the noise-free twin (diagnosis; the twin's ripple during the move and its friction stay).
 
-Positions are independent and seeded by themselves, so they may run in worker processes; BLAS runs
-single-threaded, and the results do not depend on the number of jobs.
+Positions are independent and seeded by themselves, so they may run in worker processes or on a Dask
+cluster (:func:`gpff.parallel.map_tasks`); BLAS runs single-threaded, and the results do not depend on
+the number of jobs or where they ran.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +39,7 @@ from gpff.basis import sample_reference
 from gpff.cases.cs2.config import CS2Config
 from gpff.cases.cs2.training import EVALUATE, position_seed, run_ilc, seeded_twin
 from gpff.machines.wirebonder import WirebonderTwin, cs2_basis, cs2_reference
+from gpff.parallel import map_tasks
 
 __all__ = ["METHODS", "PositionResult", "evaluate_positions", "optimum_theta", "run_theta"]
 
@@ -148,10 +149,11 @@ def _one_position(setup: _Setup, position_m: Array, given: Mapping[str, Array]) 
     return PositionResult(position_m, thetas, m2, mp, mt, n2, npk, ne, local, np.array(path))
 
 
-def _chunk(config: CS2Config, positions: Array, given: list[dict[str, Array]]) -> list[PositionResult]:
+def _position_task(task: tuple[CS2Config, Array, dict[str, Array], _Setup | None]) -> PositionResult:
+    """One test position of :func:`evaluate_positions` (a task of :func:`gpff.parallel.map_tasks`)."""
+    config, position_m, given, setup = task
     with threadpool_limits(limits=1, user_api="blas"):
-        setup = _Setup(config)
-        return [_one_position(setup, p, g) for p, g in zip(positions, given)]
+        return _one_position(_Setup(config) if setup is None else setup, position_m, given)
 
 
 def evaluate_positions(
@@ -160,8 +162,9 @@ def evaluate_positions(
     given: list[dict[str, Array]],
     jobs: int = 1,
     progress: Callable[[int], None] | None = None,
+    scheduler: str | None = None,
 ) -> list[PositionResult]:
-    """Evaluate every method at every position, in ``jobs`` worker processes (1: here).
+    """Evaluate every method at every position, here, in ``jobs`` worker processes or on a Dask cluster.
 
     Parameters
     ----------
@@ -173,9 +176,12 @@ def evaluate_positions(
         Per position, method → θ of the methods known beforehand (position independent, the GPs);
         local ILCBF and the optimum are added here.
     jobs
-        Worker processes (>= 1); the results do not depend on it.
+        Worker processes (>= 1; joblib, :func:`gpff.parallel.map_tasks`); the results do not depend on it.
     progress
         Called with the number of positions done.
+    scheduler
+        Address of a Dask scheduler (``tcp://host:port``; the ``dask`` extra): the positions run on its
+        workers, ``jobs`` is then not used; the results are the same.
 
     Returns
     -------
@@ -185,18 +191,9 @@ def evaluate_positions(
     if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1:
         raise ValueError(f"jobs must be a positive integer number of processes, got {jobs!r}")
     pos = np.asarray(positions_m, dtype=float).reshape(-1, 2)
-    report = progress or (lambda _done: None)
-    out: list[PositionResult] = []
-    if jobs == 1:
+    setup = None
+    if jobs == 1 and scheduler is None:  # in this process: one set-up for every position
         with threadpool_limits(limits=1, user_api="blas"):
             setup = _Setup(config)
-            for p, g in zip(pos, given):
-                out.append(_one_position(setup, p, g))
-                report(len(out))
-        return out
-    with ProcessPoolExecutor(max_workers=int(jobs)) as pool:
-        futures = [pool.submit(_chunk, config, pos[i : i + 1], given[i : i + 1]) for i in range(pos.shape[0])]
-        for future in futures:  # in submission order: the result order is fixed
-            out.extend(future.result())
-            report(len(out))
-    return out
+    tasks = [(config, p, g, setup) for p, g in zip(pos, given)]
+    return map_tasks(_position_task, tasks, jobs=int(jobs), scheduler=scheduler, progress=progress)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +26,7 @@ from gpff.cases.cs2.evaluation import METHODS, PositionResult, _Setup, evaluate_
 from gpff.cases.cs2.training import Training, final_model
 from gpff.cases.cs2.validation import gp_maps, kmfc_validation, ripple_peak_to_peak, y_variation_ratio
 from gpff.machines.wirebonder import kmfc
+from gpff.parallel import map_tasks
 
 __all__ = ["CS2Result", "run_cs2"]
 
@@ -55,38 +55,48 @@ def _learn_one(
         return learn_campaign(config, driver, where, progress=progress)
 
 
+def _learn_task(task: tuple[CS2Config, str, Path | None, Callable[[int], None] | None]) -> Training:
+    """One design's campaign (a task of :func:`gpff.parallel.map_tasks`)."""
+    return _learn_one(*task)
+
+
 def learn_designs(
     config: CS2Config, jobs: int = 1, progress: Progress | None = None, campaign_dir: Path | None = None
 ) -> dict[str, Training]:
     """Both designs' learning, each a campaign on the twin (:func:`~gpff.cases.cs2.campaigns.learn_campaign`).
 
     The two campaigns run in parallel processes when ``jobs`` > 1; their stores are kept in
-    ``campaign_dir/<driver>`` (None: temporary).
+    ``campaign_dir/<driver>`` (None: temporary). They run on this machine (their stores are written
+    where the command's output is), also when the evaluation goes to a Dask cluster.
 
     ``progress("learning", done, total)`` counts positions (per position with one job, per design with more).
     """
     report = progress or (lambda _phase, _done, _total: None)
     n, total = config.n_positions, config.n_positions * len(DESIGNS)
-    out: dict[str, Training] = {}
+    tasks: list[tuple[CS2Config, str, Path | None, Callable[[int], None] | None]]
     if jobs == 1:
-        for k, d in enumerate(DESIGNS):
-            offset = k * n
 
-            def count(done: int, offset: int = offset) -> None:
-                report("learning", offset + done, total)
+        def counter(offset: int) -> Callable[[int], None]:
+            return lambda done: report("learning", offset + done, total)
 
-            out[d] = _learn_one(config, d, campaign_dir, count)
-        return out
-    with ProcessPoolExecutor(max_workers=min(int(jobs), len(DESIGNS))) as pool:
-        futures = {d: pool.submit(_learn_one, config, d, campaign_dir) for d in DESIGNS}
-        for d, f in futures.items():
-            out[d] = f.result()
-            report("learning", n * len(out), total)
-    return out
+        tasks = [(config, d, campaign_dir, counter(k * n)) for k, d in enumerate(DESIGNS)]
+    else:  # worker processes: no callback inside the tasks, progress per design
+        tasks = [(config, d, campaign_dir, None) for d in DESIGNS]
+    trainings = map_tasks(
+        _learn_task,
+        tasks,
+        jobs=int(jobs),
+        progress=None if jobs == 1 else lambda done: report("learning", n * done, total),
+    )
+    return dict(zip(DESIGNS, trainings))
 
 
 def run_cs2(
-    config: CS2Config | None = None, jobs: int = 1, progress: Progress | None = None, campaign_dir: Path | None = None
+    config: CS2Config | None = None,
+    jobs: int = 1,
+    progress: Progress | None = None,
+    campaign_dir: Path | None = None,
+    scheduler: str | None = None,
 ) -> CS2Result:
     """Run CS2: both sequential-MI designs, the GPs, the evaluation at the test positions, the calibration, the claims.
 
@@ -103,6 +113,10 @@ def run_cs2(
         Where the two design campaigns keep their stores (``<dir>/joint``, ``<dir>/y_acceleration``;
         ``gpff campaign status/report`` work on them; a repeated run with the same settings resumes
         them); None: temporary folders.
+    scheduler
+        Address of a Dask scheduler (``tcp://host:port``; the ``dask`` extra): the evaluation at the test
+        positions runs on its workers; the learning stays here, in ``jobs`` processes (its campaigns write
+        their stores into ``campaign_dir``). None: everything here. Results do not depend on it.
 
     Returns
     -------
@@ -128,7 +142,7 @@ def run_cs2(
     n_tests = tests.shape[0]
     say("evaluation", 0, n_tests)
     results = evaluate_positions(
-        config, tests, given, jobs=jobs, progress=lambda done: say("evaluation", done, n_tests)
+        config, tests, given, jobs=jobs, progress=lambda done: say("evaluation", done, n_tests), scheduler=scheduler
     )
     evaluated = time.perf_counter()
     say("validation", 0, 1)
@@ -155,6 +169,7 @@ def run_cs2(
         "evaluation": evaluated - learned,
         "validation": validated - evaluated,
         "jobs": int(jobs),
+        "scheduler": "local" if scheduler is None else scheduler,
     }
     plain = jsonable(metrics)
     plain["claims"] = jsonable(claim_numbers(plain))
