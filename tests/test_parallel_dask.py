@@ -96,6 +96,11 @@ def test_cs2_evaluation_on_the_cluster_equals_the_serial_one(cluster) -> None:
             np.testing.assert_array_equal(a.noise_free_error[name], b.noise_free_error[name])
 
 
+def test_tasks_are_passed_as_they_are_even_tuples_that_start_with_a_callable(cluster) -> None:
+    tasks = [(np.sqrt, 4.0), [abs, -1], {"a": (len, [1, 2])}]
+    assert map_tasks(repr, tasks, scheduler=cluster.scheduler_address) == [repr(t) for t in tasks]
+
+
 def test_a_failing_task_is_reraised_naming_the_task(cluster) -> None:
     with pytest.raises(ValueError, match="two is refused") as info:
         map_tasks(fails_on_two, [1, 2, 3], scheduler=cluster.scheduler_address)

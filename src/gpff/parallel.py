@@ -14,8 +14,11 @@ one machine; Dask is imported only when a scheduler address is given.
 
 from __future__ import annotations
 
+import functools
+import uuid
 from collections.abc import Callable, Sequence
-from typing import Any, TypeVar
+from dataclasses import dataclass
+from typing import Any, Generic, TypeVar
 from urllib.parse import urlsplit
 
 __all__ = ["DASK_MISSING", "SCHEMES", "check_scheduler", "check_scheduler_address", "map_tasks"]
@@ -147,11 +150,25 @@ def _call(fn: Callable[[T], R], index: int, n: int, task: T) -> R:
         raise
 
 
+@dataclass(frozen=True)
+class _Boxed(Generic[T]):
+    """A task as Dask sees it: opaque (Dask would run a tuple that starts with a callable as a task of its graph)."""
+
+    task: T
+
+
+def _unbox(fn: Callable[[T], R], boxed: _Boxed[T]) -> R:
+    return fn(boxed.task)
+
+
 def _on_cluster(fn: Callable[[T], R], items: list[T], address: str, report: Callable[[int], None]) -> list[R]:
     distributed = _distributed()
     client = _connect(address)
     try:
-        futures = client.map(fn, items, pure=False)  # pure=False: fresh keys, never another call's results
+        # keys of this call alone (as pure=False makes them), named after fn for Dask's dashboard
+        name = getattr(fn, "__name__", "task")
+        keys = [f"{name}-{uuid.uuid4().hex}-{i}" for i in range(len(items))]
+        futures = client.map(functools.partial(_unbox, fn), [_Boxed(t) for t in items], key=keys)
         index = {f.key: i for i, f in enumerate(futures)}
         done = 0
         for future in distributed.as_completed(futures, loop=client.loop):
@@ -198,8 +215,8 @@ def map_tasks(
     scheduler
         Address of a Dask scheduler (``tcp://host:port``, ``tls://host:port`` or ``inproc://…``;
         :func:`check_scheduler_address`); needs the ``dask`` extra (``pip install "gpff[dask]"``).
-        A client is connected for this call and closed at its end; the tasks are submitted with
-        ``pure=False`` (keys never shared with another call). A worker lost while it runs a task
+        A client is connected for this call and closed at its end; the tasks' keys are fresh
+        (``<fn name>-<uuid>-<index>``: never shared with another call). A worker lost while it runs a task
         (crash, killed, its machine gone) is not an error: the Dask scheduler runs the task again on
         another worker, up to its ``distributed.scheduler.allowed-failures`` times (3 by default)
         before it gives the task up as ``KilledWorker``. The connection waits Dask's
