@@ -23,6 +23,8 @@ from gpff.cases.cs1.config import CS1Config
 from gpff.cases.cs1.sweep import SweepData, run_sweep
 from gpff.cases.cs2 import CS2Config
 from gpff.cases.cs2.evaluation import evaluate_positions
+from gpff.cases.study.design.config import DesignStudyConfig
+from gpff.cases.study.design.study import run_design_study
 from gpff.cli import main
 from gpff.parallel import DASK_MISSING, check_scheduler, check_scheduler_address, map_tasks
 
@@ -55,6 +57,15 @@ def nobody_listens() -> str:
 def assert_same_sweep(a: SweepData, b: SweepData) -> None:
     for name in SweepData.__dataclass_fields__:
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def test_the_design_study_on_the_cluster_equals_the_serial_study(cluster) -> None:
+    small = DesignStudyConfig(cs1=dataclasses.replace(CS1Config(), evaluation_step=0.05), runs=2, seed=3)
+    remote = run_design_study(small, scheduler=cluster.scheduler_address)
+    serial = run_design_study(small)
+    np.testing.assert_array_equal(remote.errors, serial.errors)
+    plain = {k: v for k, v in serial.metrics.items() if k not in ("timings_s", "runtime_s")}
+    assert {k: v for k, v in remote.metrics.items() if k not in ("timings_s", "runtime_s")} == plain
 
 
 def test_seeded_tasks_on_the_cluster_equal_the_serial_run_in_task_order(cluster) -> None:

@@ -191,11 +191,6 @@ def test_seed_changes_the_runs(small_study):
     assert not np.array_equal(other.errors[0], small_study.errors[0])
 
 
-def test_scheduler_is_passed_to_map_tasks():
-    with pytest.raises(NotImplementedError):
-        run_design_study(replace(SMALL, runs=1), scheduler="tcp://127.0.0.1:1")
-
-
 def test_report_is_written_from_the_metrics(small_study, tmp_path):
     page = write_design_study_report(small_study.metrics, tmp_path)
     text = page.read_text(encoding="utf-8")

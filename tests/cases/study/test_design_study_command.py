@@ -33,7 +33,7 @@ print(json.dumps(sorted(m for m in sys.modules if m.split(".")[0] in {heavy})))
         (["--jobs", "1.5"], "--jobs must be an integer"),
         (["--seed", "-1"], "--seed must be an integer from 0"),
         (["--jobs", "2", "--scheduler", "tcp://127.0.0.1:8786"], "not both"),
-        (["--scheduler", " "], "--scheduler needs the address"),
+        (["--scheduler", " "], "must be SCHEME://HOST:PORT"),
         (["--noise-std", "nan"], "--noise-std must be a finite number"),
         (["--noise-std=-1e-9"], "--noise-std must be a finite number"),
     ],
@@ -52,15 +52,20 @@ def test_out_must_be_a_folder(tmp_path, capsys):
     assert "is a file" in capsys.readouterr().err
 
 
-def test_scheduler_until_dask_lands_is_a_one_line_error(tmp_path, capsys):
-    code = main(
-        ["study", "design", "--quick", "--runs", "1", "--scheduler", "tcp://127.0.0.1:1", "--out", str(tmp_path)]
-    )
+def test_an_unanswered_scheduler_is_a_one_line_error_before_anything_is_written(tmp_path, capsys):
+    import socket
+
+    import dask
+
+    with socket.socket() as s:  # a loopback port just freed: nobody listens there
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "out"
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        code = main(["study", "design", "--quick", "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(out)])
     err = capsys.readouterr().err
-    if code == 2:  # map_tasks without its Dask path
-        assert err.startswith("gpff: error: --scheduler:") and err.count("\n") == 1
-    else:  # with the Dask path, an unreachable scheduler is an error too, but not this one
-        assert code != 0
+    assert code == 2 and err.startswith("gpff: error: no Dask scheduler answered") and err.count("\n") == 1
+    assert not out.exists()
 
 
 def test_study_without_a_study_lists_them(capsys):

@@ -14,8 +14,9 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
-from gpff.cases._shared import say, write_json
+from gpff.cases._shared import connect_scheduler, say, write_json
 from gpff.cases.study.design.choices import DEFAULT_RUNS, MAX_JOBS, MAX_RUNS, QUICK_RUNS
+from gpff.parallel import check_scheduler_address
 
 __all__ = ["add_parser", "parse_options", "run"]
 
@@ -85,9 +86,7 @@ def parse_options(args: argparse.Namespace) -> dict[str, Any]:
     if args.jobs is not None and args.scheduler is not None:
         raise ValueError("give --jobs (local processes) or --scheduler (a Dask cluster), not both")
     jobs = _integer(args.jobs, "--jobs", 1, MAX_JOBS, 1)
-    scheduler = args.scheduler
-    if scheduler is not None and not str(scheduler).strip():
-        raise ValueError("--scheduler needs the address of a Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    scheduler = None if args.scheduler is None else check_scheduler_address(args.scheduler)
     seed = _integer(args.seed, "--seed", 0, _MAX_SEED, 0)
     noise = None
     if args.noise_std is not None:
@@ -136,17 +135,15 @@ def run(args: argparse.Namespace) -> int:
     n = int(config.evaluation_positions.size)
     where = f"scheduler {options['scheduler']}" if options["scheduler"] else f"{options['jobs']} job(s)"
     say(f"gpff study design: {config.runs} runs of 6 variants, scored at {n} positions ({where})")
-    try:
-        with ExitStack() as bars:
-            result = run_design_study(
-                config,
-                jobs=options["jobs"],
-                scheduler=options["scheduler"],
-                progress=_bar(config.runs, "run", "runs", bars),
-                sweep_progress=_bar(n, "position", "evaluation sweep", bars),
-            )
-    except NotImplementedError as exc:  # map_tasks without its Dask path
-        raise ValueError(f"--scheduler: {exc}; run locally with --jobs N") from None
+    connect_scheduler(options["scheduler"])  # now, not after the first runs
+    with ExitStack() as bars:
+        result = run_design_study(
+            config,
+            jobs=options["jobs"],
+            scheduler=options["scheduler"],
+            progress=_bar(config.runs, "run", "runs", bars),
+            sweep_progress=_bar(n, "position", "evaluation sweep", bars),
+        )
     write_json(result.metrics, out / "metrics.json")
     say("gpff study design: rendering the report")
     rendering = time.perf_counter()
