@@ -22,6 +22,7 @@ import argparse
 import datetime as dt
 import os
 import platform
+import re
 import signal
 import subprocess
 import sys
@@ -41,12 +42,20 @@ BENCHMARKS: dict[str, str] = {
     "gp": "ParameterModel fit vs scikit-learn's GaussianProcessRegressor on the same data",
     "export": "evaluation of an exported θ(p): compiled C for one position, Python for 10⁶ positions",
     "loop": "closed-loop simulation (ClosedLoop.simulate, SG) vs control.forced_response",
+    "ilc": "ILCBF trial update, SĜΨ by filtering vs the dense lifted N×N matrices of S and SG",
     "design": "greedy MI design vs the literal eq. (25)-(27); dense and Kronecker-grid paths",
-    "cs2": "gpff cs2 end to end, by phase; one twin trial vs the frozen linear loop",
+    "cs1": "gpff cs1 end to end, by phase; cost vs evaluation and training positions",
+    "cs2": "gpff cs2 end to end, by phase; one twin trial vs the frozen linear loop; cost vs positions",
+    "continuous": "continuous learning: a campaign of 10⁶ estimates, append, refit and status",
 }
 
 #: Benchmarks that accept ``--quick`` (a reduced problem size; see their docstrings).
 QUICK = {"design"}
+
+#: A stated target and its verdict in a benchmark's output: ``[met] WHAT: MEASURED`` (``benchmarks/_common.py``),
+#: or a line ending in the verdict after a bound, as ``≤ 0.3 s met``.
+_TARGET = re.compile(r"^\s*\[(met|MISSED)\]\s+(.+?)\s*$")
+_TRAILING = re.compile(r"^\s*(.*?\S)\s+((?:≤|<|≥|>=|<=)\s*\S+(?:\s+\S+)?)\s+(met|MISSED)\s*$")
 
 #: Versions reported in the machine's description (distribution names).
 PACKAGES = ("numpy", "scipy", "scikit-learn", "control", "threadpoolctl", "gpff")
@@ -86,6 +95,38 @@ class Outcome:
     def ok(self) -> bool:
         """Whether the benchmark exited with status 0."""
         return self.returncode == 0
+
+    @property
+    def targets(self) -> list[tuple[str, bool]]:
+        """The targets its output states, as (description with the measured value, met)."""
+        return targets(self.stdout)
+
+
+def targets(text: str) -> list[tuple[str, bool]]:
+    """Targets stated in a benchmark's output, in order: (description with the measured value, met).
+
+    Parameters
+    ----------
+    text : str
+        The benchmark's standard output.
+
+    Returns
+    -------
+    list of (str, bool)
+    """
+    found = []
+    for line in text.splitlines():
+        if match := _TARGET.match(line):
+            found.append((match.group(2), match.group(1) == "met"))
+        elif match := _TRAILING.match(line):  # "label  time [baseline ratio]  ≤ 1 s met": the first number is the time
+            words, bound = match.group(1).split(), match.group(2)
+            numbers = []
+            while words and re.fullmatch(r"[\d.,]+x?", words[-1]):
+                numbers.insert(0, words.pop())
+            unit = bound.split()[-1] if len(bound.split()) > 1 else ""
+            measured = f"{numbers[0]} {unit}".strip() if numbers else "see the output"
+            found.append((f"{' '.join(words)} {bound}: {measured}", match.group(3) == "met"))
+    return found
 
 
 def _clean(text: str) -> str:
@@ -242,16 +283,33 @@ def render(outcomes: list[Outcome], rows: list[tuple[str, str]], command: str, t
         "",
         "## Summary",
         "",
-        "| benchmark | what it measures | status | wall time [s] | peak memory [MiB] |",
-        "|---|---|---|---:|---:|",
+        "| benchmark | what it measures | status | targets met | wall time [s] | peak memory [MiB] |",
+        "|---|---|---|---|---:|---:|",
     ]
     for o in outcomes:
         status = "ok" if o.ok else ("timed out" if o.returncode is None else f"FAILED (exit {o.returncode})")
+        met = sum(ok for _, ok in o.targets)
+        count = f"{met} of {len(o.targets)}" + ("" if met == len(o.targets) else " (MISSED)") if o.targets else "none"
         lines.append(
-            f"| [{o.name}](#{o.name}) | {BENCHMARKS[o.name]} | {status} | {o.wall_s:.1f} | "
+            f"| [{o.name}](#{o.name}) | {BENCHMARKS[o.name]} | {status} | {count} | {o.wall_s:.1f} | "
             f"{o.peak_rss_bytes / 2**20:.0f} |"
         )
     lines += ["", f"Total wall time of the command: {total_s:.1f} s.", ""]
+    rows_targets = [(o.name, what, ok) for o in outcomes for what, ok in o.targets]
+    if rows_targets:
+        lines += [
+            "### Targets",
+            "",
+            "Every speed target a benchmark states, with the value measured in this run.",
+            "",
+            "| benchmark | target: measured | verdict |",
+            "|---|---|---|",
+            *[
+                f"| [{name}](#{name}) | {what.replace('|', '/')} | {'met' if ok else '**MISSED**'} |"
+                for name, what, ok in rows_targets
+            ],
+            "",
+        ]
     for o in outcomes:
         lines += [
             f"## {o.name}",

@@ -15,6 +15,7 @@ Targets: ``gpff --version`` and ``gpff --help`` ≤ 0.3 s; ``gpff campaign statu
 from __future__ import annotations
 
 import re
+import resource
 import statistics
 import subprocess
 import sys
@@ -77,6 +78,10 @@ def main() -> None:
             t = wall_time(argv)
             verdict = "" if target is None else f"≤ {target:g} s {'met' if t <= target else 'MISSED'}"
             print(f"  {label:<34} {t:>9.3f}  {verdict}")
+    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024  # Linux reports KiB
+    print(
+        f"peak memory of the largest process started (max RSS, the campaign's set-up included): {rss / 2**20:.0f} MiB"
+    )
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ from sklearn.gaussian_process.kernels import RBF
 from sklearn.gaussian_process.kernels import ConstantKernel as C
 from threadpoolctl import threadpool_limits
 
+from _common import mib, target, traced_peak
 from gpff.basis import Basis
 from gpff.export import load_json, write_c, write_json
 from gpff.feedforward import PositionDependentFeedforward
@@ -111,8 +112,11 @@ def main() -> None:
         subprocess.run([gcc, *flags, "-o", str(work / "bench"), str(source), str(work / "bench.c"), "-lm"], check=True)
         out = subprocess.run([str(work / "bench")], capture_output=True, text=True, check=True).stdout.split()
     t_c, t_c_var = float(out[0]), float(out[1])
-    print(f"C (gcc -O2), one θ(p) evaluation, both parameters: {t_c * 1e6:.3f} µs (target < 2 µs)")
+    print(f"C (gcc -O2), one θ(p) evaluation, both parameters: {t_c * 1e6:.3f} µs")
     print(f"  baseline, the same call with the posterior variance: {t_c_var * 1e6:.3f} µs ({t_c_var / t_c:.2f}x)")
+    print(
+        "  " + target("C, one θ(p) evaluation of the 15-position 2-D model < 2 µs", f"{t_c * 1e6:.3f} µs", t_c < 2e-6)
+    )
 
     with threadpool_limits(limits=1, user_api="blas"):
         t_py = best_of(lambda: exported.predict(Q))
@@ -126,9 +130,12 @@ def main() -> None:
         t_sk = best_of(lambda: [g.predict(Q) for g in gprs])
         sk_mean = np.column_stack([g.predict(Q[:1000]) + model.prior_mean_[c] for c, g in enumerate(gprs)])
     assert np.allclose(sk_mean, exported.predict(Q[:1000]), rtol=1e-9), "the baseline predicts another model"
-    print(f"Python, ExportedModel.predict (mean) at {N_QUERY:,} positions: {t_py:.3f} s (target < 1 s)")
+    peak_py, _ = traced_peak(lambda: exported.predict(Q))
+    print(f"Python, ExportedModel.predict (mean) at {N_QUERY:,} positions: {t_py:.3f} s, peak memory {mib(peak_py)}")
     print(f"  baseline sklearn GaussianProcessRegressor.predict, same GPs: {t_sk:.3f} s ({t_sk / t_py:.2f}x ours)")
     print(f"  gpff ParameterModel.predict, same GPs:                      {t_gpff:.3f} s ({t_gpff / t_py:.2f}x ours)")
+    print("  (peak memory: Python allocations during one call, tracemalloc; the C evaluation allocates nothing)")
+    print("  " + target(f"Python, {N_QUERY:,} positions < 1 s", f"{t_py:.3f} s", t_py < 1.0))
 
 
 if __name__ == "__main__":

@@ -4,7 +4,9 @@ Problem: 5 feedforward parameters, 15 positions x 8 repeated estimates (N = 120)
 in 2-D, SE-ARD kernels, 5 seeded restarts.  Baseline measured in the same run:
 ``GaussianProcessRegressor`` fitted on the raw 120 points per parameter with the
 same kernel, the same bounds, a WhiteKernel for the noise (same bounds) and the
-same number of restarts, started from the same initial values.  Both run with single-threaded BLAS (as ParameterModel
+same number of restarts, started from the same initial values. Printed: the time of each (best of 3),
+the ratio, the peak memory Python allocates during one fit (tracemalloc, a separate run), and the log
+marginal likelihood each reaches.  Both run with single-threaded BLAS (as ParameterModel
 does internally), so the ratio compares the algorithms, not thread contention.
 
 Run: ``.venv/bin/python benchmarks/bench_gp.py``
@@ -22,6 +24,7 @@ from sklearn.gaussian_process.kernels import RBF, WhiteKernel
 from sklearn.gaussian_process.kernels import ConstantKernel as C
 from threadpoolctl import threadpool_limits
 
+from _common import mib, target, traced_peak
 from gpff.gp import ParameterModel, aggregate
 
 N_PARAMS, N_POS, N_REP, N_RESTARTS, REPEATS = 5, 15, 8, 5, 3
@@ -74,15 +77,20 @@ def main() -> None:
 
     with threadpool_limits(limits=1, user_api="blas"):
         t_sk = best_of(sklearn_fit)
-        sk_lml = sklearn_fit()
+        peak_sk, sk_lml = traced_peak(sklearn_fit)
+    peak_ours, _ = traced_peak(lambda: ParameterModel(n_restarts=N_RESTARTS, random_state=0).fit(P, Y))
 
     print(
         f"problem: {N_PARAMS} parameters, {N_POS} positions x {N_REP} estimates (N = {N_POS * N_REP}), d = 2, "
         f"SE-ARD, 1 + {N_RESTARTS} starts per parameter; best of {REPEATS}"
     )
-    print(f"ParameterModel.fit (aggregated exact LML): {t_ours * 1e3:8.1f} ms   (target < 2000 ms)")
-    print(f"sklearn GPR fit on raw 120 points:         {t_sk * 1e3:8.1f} ms")
-    print(f"ratio sklearn / ours:                      {t_sk / t_ours:8.1f}x")
+    print(f"  {'':<44} {'time [ms]':>10}  {'peak memory':>12}")
+    print(f"  {'ParameterModel.fit (aggregated exact LML)':<44} {t_ours * 1e3:>10.1f}  {mib(peak_ours):>12}")
+    print(f"  {'baseline: sklearn GPR fit on the raw 120 points':<44} {t_sk * 1e3:>10.1f}  {mib(peak_sk):>12}")
+    print(
+        f"  ratio sklearn / ours: {t_sk / t_ours:.1f}x  (peak memory: Python allocations during one fit, tracemalloc)"
+    )
+    print("  " + target("ParameterModel.fit, 5 parameters, N = 120 < 2000 ms", f"{t_ours * 1e3:.0f} ms", t_ours < 2.0))
     print("log marginal likelihood (same raw-data objective), ours vs sklearn:")
     for col in range(N_PARAMS):
         print(f"  parameter {col}: {model.log_marginal_likelihood_[col]:12.4f}  {sk_lml[col]:12.4f}")

@@ -83,3 +83,36 @@ def test_unknown_benchmark_name_is_refused_with_the_valid_names(tmp_path: Path) 
     assert done.returncode == 2
     assert "unknown benchmark(s) nope" in done.stderr and "trajectory" in done.stderr
     assert not (tmp_path / "perf.md").exists()
+
+
+def test_stated_targets_are_collected_into_the_summary_and_the_targets_table(tmp_path: Path) -> None:
+    package = tmp_path / "benchmarks"
+    package.mkdir()
+    for name in ("__init__.py", "__main__.py"):
+        shutil.copy(ROOT / "benchmarks" / name, package / name)
+    # stand-ins: the [met]/[MISSED] form of benchmarks/_common.py, and a verdict after a bound (bench_cli's form)
+    (package / "bench_loop.py").write_text(
+        "print('problem: N = 10')\n"
+        "print('  [met] simulate >= 50x faster: 204x')\n"
+        "print('  [MISSED] SG on 10 columns < 50 ms: 50.54 ms')\n",
+        encoding="utf-8",
+    )
+    (package / "bench_cli.py").write_text(
+        "print('  gpff --version                         0.151  ≤ 0.3 s met')\nprint('no target on this line')\n",
+        encoding="utf-8",
+    )
+    (package / "bench_gp.py").write_text("print('a benchmark without targets')\n", encoding="utf-8")
+    out = tmp_path / "perf.md"
+    done = _run(["--only", "loop,cli,gp", "--out", str(out)], cwd=tmp_path)
+    assert done.returncode == 0, done.stderr  # a missed target is reported, not a failure of the command
+    page = out.read_text(encoding="utf-8")
+    summary = _section(page, "Summary")
+    assert re.search(r"^\| \[loop\]\(#loop\) \| [^|]+ \| ok \| 1 of 2 \(MISSED\) \|", summary, flags=re.MULTILINE)
+    assert re.search(r"^\| \[cli\]\(#cli\) \| [^|]+ \| ok \| 1 of 1 \|", summary, flags=re.MULTILINE)
+    assert re.search(r"^\| \[gp\]\(#gp\) \| [^|]+ \| ok \| none \|", summary, flags=re.MULTILINE)
+    rows = re.findall(r"^\| \[(\w+)\]\(#\w+\) \| ([^|]+) \| ([^|]+) \|$", summary, flags=re.MULTILINE)
+    assert rows == [
+        ("loop", "simulate >= 50x faster: 204x", "met"),
+        ("loop", "SG on 10 columns < 50 ms: 50.54 ms", "**MISSED**"),
+        ("cli", "gpff --version ≤ 0.3 s: 0.151 s", "met"),
+    ]
