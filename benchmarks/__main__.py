@@ -57,6 +57,9 @@ QUICK = {"design"}
 _TARGET = re.compile(r"^\s*\[(met|MISSED)\]\s+(.+?)\s*$")
 _TRAILING = re.compile(r"^\s*(.*?\S)\s+((?:≤|<|≥|>=|<=)\s*\S+(?:\s+\S+)?)\s+(met|MISSED)\s*$")
 
+#: The whole command's target: every benchmark in under 10 minutes, s.
+TOTAL_TARGET_S = 600.0
+
 #: Versions reported in the machine's description (distribution names).
 PACKAGES = ("numpy", "scipy", "scikit-learn", "control", "threadpoolctl", "gpff")
 
@@ -120,7 +123,7 @@ def targets(text: str) -> list[tuple[str, bool]]:
             found.append((match.group(2), match.group(1) == "met"))
         elif match := _TRAILING.match(line):  # "label  time [baseline ratio]  ≤ 1 s met": the first number is the time
             words, bound = match.group(1).split(), match.group(2)
-            numbers = []
+            numbers: list[str] = []
             while words and re.fullmatch(r"[\d.,]+x?", words[-1]):
                 numbers.insert(0, words.pop())
             unit = bound.split()[-1] if len(bound.split()) > 1 else ""
@@ -294,8 +297,13 @@ def render(outcomes: list[Outcome], rows: list[tuple[str, str]], command: str, t
             f"| [{o.name}](#{o.name}) | {BENCHMARKS[o.name]} | {status} | {count} | {o.wall_s:.1f} | "
             f"{o.peak_rss_bytes / 2**20:.0f} |"
         )
+    complete = [o.name for o in outcomes] == list(BENCHMARKS)
     lines += ["", f"Total wall time of the command: {total_s:.1f} s.", ""]
-    rows_targets = [(o.name, what, ok) for o in outcomes for what, ok in o.targets]
+    rows_targets = [(f"[{o.name}](#{o.name})", what, ok) for o in outcomes for what, ok in o.targets]
+    if complete:  # the whole command's own target, judged only when every benchmark ran
+        rows_targets.append(
+            ("the command", f"all benchmarks < {TOTAL_TARGET_S:g} s: {total_s:.0f} s", total_s < TOTAL_TARGET_S)
+        )
     if rows_targets:
         lines += [
             "### Targets",
@@ -305,7 +313,7 @@ def render(outcomes: list[Outcome], rows: list[tuple[str, str]], command: str, t
             "| benchmark | target: measured | verdict |",
             "|---|---|---|",
             *[
-                f"| [{name}](#{name}) | {what.replace('|', '/')} | {'met' if ok else '**MISSED**'} |"
+                f"| {name} | {what.replace('|', '/')} | {'met' if ok else '**MISSED**'} |"
                 for name, what, ok in rows_targets
             ],
             "",

@@ -100,8 +100,8 @@ def bench_1d(stride: int) -> None:
     )
     ratio = t_lit / t_fast
     print("      " + target("literal / fast ≥ 300x (literal extrapolated as above)", f"{ratio:.0f}x", ratio >= 300))
-    start = nearest_candidates(p, [-0.24])
-    cs1 = greedy_mutual_information(cov, 3, initial=start)
+    first = nearest_candidates(p, [-0.24])
+    cs1 = greedy_mutual_information(cov, 3, initial=first)
     print(
         f"      CS1-style: from -240 mm, 3 new picks -> {np.round(p[cs1.indices] * 1e3)} mm, gains {np.round(cs1.gains, 3)}"
     )

@@ -22,6 +22,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from functools import partial
+from typing import Any
 
 import control
 import numpy as np
@@ -62,7 +63,7 @@ def rel_dev(actual: np.ndarray, expected: np.ndarray) -> float:
     return float(np.max(np.abs(actual - expected)) / np.max(np.abs(expected)))
 
 
-def first_and_best(fn: Callable[[], object], repeats: int) -> tuple[float, float, object]:
+def first_and_best(fn: Callable[[], Any], repeats: int) -> tuple[float, float, Any]:
     """Wall time of the first call, the minimum over ``repeats`` further calls (s), and the first call's value."""
     start = time.perf_counter()
     value = fn()

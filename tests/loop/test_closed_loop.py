@@ -175,6 +175,9 @@ def test_choose_block_length() -> None:
     assert choose_block_length(100_000, 14, 2, 3) < choose_block_length(
         100_000, 12, 1, 1
     )  # more channels, shorter blocks
+    # many columns of long signals: the scan is weighted (SCAN_COST), blocks get longer; small problems keep theirs
+    assert choose_block_length(100_000, 12, 1, 1, 10) > choose_block_length(100_000, 12, 1, 1) == 32
+    assert choose_block_length(654, 9, 2, 3, 1) == 8 and choose_block_length(10_000, 12, 1, 1, 10) == 32
 
 
 # ---------------------------------------------------------------------- loop identities

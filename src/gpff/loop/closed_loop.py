@@ -282,7 +282,7 @@ class ClosedLoop:
         a, b, c, d = self._subsystem(which)
         n_samples = inputs.shape[0]
         if self.block_length is None:
-            length = choose_block_length(n_samples, a.shape[0], b.shape[1], c.shape[0])
+            length = choose_block_length(n_samples, a.shape[0], b.shape[1], c.shape[0], inputs.shape[2])
         else:  # a block longer than the signal only costs memory: cap it (at a power of two, for the cache)
             length = min(self.block_length, 2 ** math.ceil(math.log2(n_samples)))
         key = (which, length)

@@ -53,6 +53,13 @@ Array = NDArray[np.float64]
 
 _BLOCK_LENGTHS = tuple(2**i for i in range(3, 11))  # candidate L: 8 … 1024
 
+#: Cost of one multiply-add of the block scan relative to one of the Toeplitz product, for at least
+#: :data:`LARGE_SIGNALS` samples × columns; 1 below (:func:`choose_block_length`).
+SCAN_COST = 4.0
+
+#: Samples × columns from which :data:`SCAN_COST` applies: 2¹⁸ (e.g. 10 columns of 26,215 samples).
+LARGE_SIGNALS = 2**18
+
 
 @dataclass(frozen=True)
 class LiftedSystem:
@@ -136,17 +143,27 @@ def lift(a: Array, b: Array, c: Array, d: Array, block_length: int) -> LiftedSys
     return LiftedSystem(length, obs.reshape(length * p, n), toeplitz, power, input_to_state)
 
 
-def choose_block_length(n_samples: int, n_states: int, n_inputs: int, n_outputs: int) -> int:
-    """Block length L minimising the multiply-add count of :func:`simulate_lifted`.
+def choose_block_length(n_samples: int, n_states: int, n_inputs: int, n_outputs: int, n_columns: int = 1) -> int:
+    """Block length L minimising the (weighted) multiply-add count of :func:`simulate_lifted`.
 
     Per input column, the work that depends on L is ``N_pad·L·p·m`` for the
     Toeplitz products (``N_pad = ⌈N/L⌉·L``, padding included) plus
     ``⌈N/L⌉·n²·⌈log₂⌈N/L⌉⌉`` for the scan over blocks; the rest
-    (``N·n·(p + m)``) does not depend on L, and neither term depends on the
-    number of columns. The minimum over the powers of two 8 … 1024 is taken
-    (powers of two keep the number of cached lifts small). Roughly
-    ``L ≈ n·sqrt(log₂(N/L) / (p·m))``: 32–64 for a 12-state SISO
-    filter at N = 10⁵, 16 for the same loop with 2 inputs and 3 outputs.
+    (``N·n·(p + m)``) does not depend on L. The minimum over the powers of
+    two 8 … 1024 is taken (powers of two keep the number of cached lifts
+    small). Roughly ``L ≈ n·sqrt(w·log₂(N/L) / (p·m))`` with the scan's
+    weight w: 32 for a 12-state SISO filter at N = 10⁵, 16 for the same loop
+    with 2 inputs and 3 outputs.
+
+    For many long signals (``n_columns·N >=`` :data:`LARGE_SIGNALS`) a
+    multiply-add of the scan counts w = :data:`SCAN_COST` (4) times one of the
+    Toeplitz product: each scan step is a product with the small n×n matrix
+    that reads and writes every block state, and once the states no longer
+    stay in the cache it runs at a fraction of the rate of the one large
+    Toeplitz product (``benchmarks/bench_loop.py``: SG on 10 columns of 10⁵
+    samples took 49 ms at the equal-weight choice L = 32, 39 ms at L = 64).
+    Smaller problems keep w = 1, so their block length, and hence their
+    rounding, is what it always was.
 
     Parameters
     ----------
@@ -154,6 +171,8 @@ def choose_block_length(n_samples: int, n_states: int, n_inputs: int, n_outputs:
         Signal length N.
     n_states, n_inputs, n_outputs
         n, m, p of the system.
+    n_columns
+        Number of signal columns simulated together, K.
 
     Returns
     -------
@@ -162,11 +181,12 @@ def choose_block_length(n_samples: int, n_states: int, n_inputs: int, n_outputs:
     """
     n, pm = max(int(n_states), 1), max(int(n_inputs), 1) * max(int(n_outputs), 1)
     n_samples = max(int(n_samples), 1)
+    weight = SCAN_COST if max(int(n_columns), 1) * n_samples >= LARGE_SIGNALS else 1.0
 
     def cost(length: int) -> float:
         n_blocks = -(-n_samples // length)
         steps = math.ceil(math.log2(n_blocks)) if n_blocks > 1 else 0
-        return n_blocks * length * length * pm + n_blocks * n * n * steps
+        return n_blocks * length * length * pm + weight * n_blocks * n * n * steps
 
     return min(_BLOCK_LENGTHS, key=cost)
 
