@@ -49,6 +49,21 @@ BENCHMARKS: dict[str, str] = {
     "continuous": "continuous learning: a campaign of 10⁶ estimates, append, refit and status",
 }
 
+#: Wall-time budget of each benchmark on the reference machine (2 cores, shared), s: together the command's
+#: 10 minutes (:data:`TOTAL_TARGET_S`). Shown next to the measured wall time; exceeding it is not a failure.
+BUDGET_S: dict[str, float] = {
+    "trajectory": 10,
+    "cli": 25,
+    "gp": 25,
+    "export": 25,
+    "loop": 40,
+    "ilc": 30,
+    "design": 70,
+    "cs1": 110,
+    "cs2": 140,
+    "continuous": 125,
+}
+
 #: Benchmarks that accept ``--quick`` (a reduced problem size; see their docstrings).
 QUICK = {"design"}
 
@@ -258,6 +273,14 @@ def machine() -> list[tuple[str, str]]:
     return rows
 
 
+def budget(outcome: Outcome) -> str:
+    """The benchmark's wall-time budget (s), marked "exceeded" when its run took longer."""
+    limit = BUDGET_S.get(outcome.name)
+    if limit is None:
+        return ""
+    return f"{limit:g}" + (" (exceeded)" if outcome.wall_s > limit else "")
+
+
 def render(outcomes: list[Outcome], rows: list[tuple[str, str]], command: str, total_s: float) -> str:
     """The Markdown page of the results."""
     lines = [
@@ -286,8 +309,8 @@ def render(outcomes: list[Outcome], rows: list[tuple[str, str]], command: str, t
         "",
         "## Summary",
         "",
-        "| benchmark | what it measures | status | targets met | wall time [s] | peak memory [MiB] |",
-        "|---|---|---|---|---:|---:|",
+        "| benchmark | what it measures | status | targets met | wall time [s] | budget [s] | peak memory [MiB] |",
+        "|---|---|---|---|---:|---:|---:|",
     ]
     for o in outcomes:
         status = "ok" if o.ok else ("timed out" if o.returncode is None else f"FAILED (exit {o.returncode})")
@@ -295,7 +318,7 @@ def render(outcomes: list[Outcome], rows: list[tuple[str, str]], command: str, t
         count = f"{met} of {len(o.targets)}" + ("" if met == len(o.targets) else " (MISSED)") if o.targets else "none"
         lines.append(
             f"| [{o.name}](#{o.name}) | {BENCHMARKS[o.name]} | {status} | {count} | {o.wall_s:.1f} | "
-            f"{o.peak_rss_bytes / 2**20:.0f} |"
+            f"{budget(o)} | {o.peak_rss_bytes / 2**20:.0f} |"
         )
     complete = [o.name for o in outcomes] == list(BENCHMARKS)
     lines += ["", f"Total wall time of the command: {total_s:.1f} s.", ""]

@@ -7,8 +7,9 @@ Run: ``PYTHONPATH=src .venv/bin/python benchmarks/bench_cs1.py``
    and design, the evaluation sweep at 501 positions, the report) and its peak memory (maximum resident
    set size of the process).
 2. Cost versus the number of evaluation positions: the evaluation sweep (``gpff.cases.cs1.sweep.run_sweep``,
-   what the study runs after learning; the learning does not depend on this number) at 51, 101, 201 and
-   501 positions over the beam (evaluation steps 10, 5, 2.5 and 1 mm), in this process.
+   what the study runs after learning; the learning does not depend on this number) at 51, 101 and 201
+   positions over the beam (evaluation steps 10, 5 and 2.5 mm), in this process, and at 501 (1 mm) the
+   command's own sweep of section 1.
 3. Cost versus the number of training positions: ``run_cs1`` with ``grid`` and ``n_positions`` set to 3, 5,
    9 and 15 positions (equidistant grid from -240 mm to 0 rounded to 1 mm, and as many MI positions per
    kernel; every kernel compared as by default), evaluated at 51 positions (``CS1Config.quick``); the
@@ -36,11 +37,12 @@ from gpff.cases.cs1.config import CS1Config
 from gpff.cases.cs1.study import run_cs1
 from gpff.cases.cs1.sweep import run_sweep
 
-EVALUATION_STEPS = (10e-3, 5e-3, 2.5e-3, 1e-3)  # m: 51, 101, 201, 501 positions
+EVALUATION_STEPS = (10e-3, 5e-3, 2.5e-3)  # m: 51, 101, 201 positions; 501 is the command's own sweep
 TRAINING_POSITIONS = (3, 5, 9, 15)
 
 
-def end_to_end() -> None:
+def end_to_end() -> dict[str, float]:
+    """Run the command once; print its phases, wall time and peak memory; return its ``timings_s``."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "cs1"
         argv = [sys.executable, "-m", "gpff.cli", "cs1", "--out", str(out)]
@@ -62,9 +64,10 @@ def end_to_end() -> None:
     print(f"  the command, in process (study + report + writing):                    {t['command_total']:6.1f} s")
     print(f"  process wall time (start-up and imports included):                     {wall:6.1f} s")
     print(f"  peak memory of the process (max RSS):                                  {rss / 2**20:6.0f} MiB")
+    return t
 
 
-def evaluation_scaling() -> None:
+def evaluation_scaling(command: dict[str, float]) -> None:
     config = CS1Config()
     sizes, times = [], []
     print("cost vs evaluation positions (the evaluation sweep, 1 job, in this process):")
@@ -77,6 +80,10 @@ def evaluation_scaling() -> None:
         sizes.append(positions.size)
         times.append(elapsed)
         print(f"  {positions.size:>9}  {elapsed:>8.2f}  {1e3 * elapsed / positions.size:>17.2f}")
+    n, elapsed = int(command["evaluation_positions"]), float(command["evaluation_sweep"])
+    sizes.append(n)
+    times.append(elapsed)
+    print(f"  {n:>9}  {elapsed:>8.2f}  {1e3 * elapsed / n:>17.2f}   (the command's sweep above, another process)")
     print(f"  fitted exponent: time ∝ positions^{fitted_exponent(sizes, times):.2f}")
 
 
@@ -98,8 +105,7 @@ def training_scaling() -> None:
 
 
 def main() -> None:
-    end_to_end()
-    evaluation_scaling()
+    evaluation_scaling(end_to_end())
     training_scaling()
 
 

@@ -6,6 +6,7 @@ by stand-in scripts in a copy of the benchmarks package (one exits non-zero, one
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import shutil
@@ -116,3 +117,14 @@ def test_stated_targets_are_collected_into_the_summary_and_the_targets_table(tmp
         ("loop", "SG on 10 columns < 50 ms: 50.54 ms", "**MISSED**"),
         ("cli", "gpff --version ≤ 0.3 s: 0.151 s", "met"),
     ]
+
+
+def test_every_benchmark_has_a_script_and_a_budget_within_the_commands_ten_minutes() -> None:
+    spec = importlib.util.spec_from_file_location("benchmarks_main", ROOT / "benchmarks" / "__main__.py")
+    assert spec and spec.loader
+    main = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(main)
+    assert set(main.BUDGET_S) == set(main.BENCHMARKS)
+    assert sum(main.BUDGET_S.values()) <= main.TOTAL_TARGET_S == 600
+    for name in main.BENCHMARKS:
+        assert (ROOT / "benchmarks" / f"bench_{name}.py").is_file(), name
