@@ -123,7 +123,11 @@ def test_every_benchmark_has_a_script_and_a_budget_within_the_commands_ten_minut
     spec = importlib.util.spec_from_file_location("benchmarks_main", ROOT / "benchmarks" / "__main__.py")
     assert spec and spec.loader
     main = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(main)
+    sys.modules[spec.name] = main  # its dataclass looks its module up there
+    try:
+        spec.loader.exec_module(main)
+    finally:
+        del sys.modules[spec.name]
     assert set(main.BUDGET_S) == set(main.BENCHMARKS)
     assert sum(main.BUDGET_S.values()) <= main.TOTAL_TARGET_S == 600
     for name in main.BENCHMARKS:
