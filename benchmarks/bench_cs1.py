@@ -51,19 +51,18 @@ def end_to_end() -> dict[str, float]:
         wall = time.perf_counter() - started
         rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024  # Linux reports KiB
         t = json.loads((out / "metrics.json").read_text(encoding="utf-8"))["timings_s"]
-    print(
-        f"gpff cs1 --out DIR (defaults: {t['evaluation_positions']} evaluation positions, {t['jobs']} job), new process:"
-    )
-    print(
-        f"  learning and design (ILC at the grid and MI positions, GPs, MI designs): {t['learning_and_design']:6.1f} s"
-    )
-    print(
-        f"  evaluation sweep ({t['evaluation_positions']} positions):                          {t['evaluation_sweep']:6.1f} s"
-    )
-    print(f"  report (figures, HTML):                                                {t['report']:6.1f} s")
-    print(f"  the command, in process (study + report + writing):                    {t['command_total']:6.1f} s")
-    print(f"  process wall time (start-up and imports included):                     {wall:6.1f} s")
-    print(f"  peak memory of the process (max RSS):                                  {rss / 2**20:6.0f} MiB")
+    n = int(t["evaluation_positions"])
+    print(f"gpff cs1 --out DIR (defaults: {n} evaluation positions, {t['jobs']} job), a new process:")
+    for label, value in (
+        ("learning and design (ILC at the grid and MI positions, GPs, MI designs)", t["learning_and_design"]),
+        (f"evaluation sweep ({n} positions)", t["evaluation_sweep"]),
+        ("report (figures, HTML)", t["report"]),
+        ("the command, in process (study, report, writing)", t["command_total"]),
+        ("process wall time (interpreter start-up and imports included)", wall),
+    ):
+        print(f"  {label:<72} {value:6.1f} s")
+    print(f"  {'peak memory of the process (max RSS)':<72} {rss / 2**20:6.0f} MiB")
+    print("  baseline: none (no other implementation of the study exists to run)")
     return t
 
 

@@ -150,6 +150,7 @@ def main() -> None:
     total = reported - started
     print(f"  total:                          {total:6.1f} s")
     print("  " + target("gpff cs2 with defaults < 120 s (study and report, in process)", f"{total:.1f} s", total < 120))
+    print("  baseline for the study: none (no other implementation exists to run)")
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux reports KiB
     print(f"  peak memory of this process so far (max RSS): {rss / 2**20:.0f} MiB")
     evaluation_scaling(result)
