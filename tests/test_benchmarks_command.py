@@ -6,6 +6,7 @@ by stand-in scripts in a copy of the benchmarks package (one exits non-zero, one
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import shutil
@@ -83,3 +84,51 @@ def test_unknown_benchmark_name_is_refused_with_the_valid_names(tmp_path: Path) 
     assert done.returncode == 2
     assert "unknown benchmark(s) nope" in done.stderr and "trajectory" in done.stderr
     assert not (tmp_path / "perf.md").exists()
+
+
+def test_stated_targets_are_collected_into_the_summary_and_the_targets_table(tmp_path: Path) -> None:
+    package = tmp_path / "benchmarks"
+    package.mkdir()
+    for name in ("__init__.py", "__main__.py"):
+        shutil.copy(ROOT / "benchmarks" / name, package / name)
+    # stand-ins: the [met]/[MISSED] form of benchmarks/_common.py, and a verdict after a bound (bench_cli's form)
+    (package / "bench_loop.py").write_text(
+        "print('problem: N = 10')\n"
+        "print('  [met] simulate >= 50x faster: 204x')\n"
+        "print('  [MISSED] SG on 10 columns < 50 ms: 50.54 ms')\n",
+        encoding="utf-8",
+    )
+    (package / "bench_cli.py").write_text(
+        "print('  gpff --version                         0.151  ≤ 0.3 s met')\nprint('no target on this line')\n",
+        encoding="utf-8",
+    )
+    (package / "bench_gp.py").write_text("print('a benchmark without targets')\n", encoding="utf-8")
+    out = tmp_path / "perf.md"
+    done = _run(["--only", "loop,cli,gp", "--out", str(out)], cwd=tmp_path)
+    assert done.returncode == 0, done.stderr  # a missed target is reported, not a failure of the command
+    page = out.read_text(encoding="utf-8")
+    summary = _section(page, "Summary")
+    assert re.search(r"^\| \[loop\]\(#loop\) \| [^|]+ \| ok \| 1 of 2 \(MISSED\) \|", summary, flags=re.MULTILINE)
+    assert re.search(r"^\| \[cli\]\(#cli\) \| [^|]+ \| ok \| 1 of 1 \|", summary, flags=re.MULTILINE)
+    assert re.search(r"^\| \[gp\]\(#gp\) \| [^|]+ \| ok \| none \|", summary, flags=re.MULTILINE)
+    rows = re.findall(r"^\| \[(\w+)\]\(#\w+\) \| ([^|]+) \| ([^|]+) \|$", summary, flags=re.MULTILINE)
+    assert rows == [
+        ("loop", "simulate >= 50x faster: 204x", "met"),
+        ("loop", "SG on 10 columns < 50 ms: 50.54 ms", "**MISSED**"),
+        ("cli", "gpff --version ≤ 0.3 s: 0.151 s", "met"),
+    ]
+
+
+def test_every_benchmark_has_a_script_and_a_budget_within_the_commands_ten_minutes() -> None:
+    spec = importlib.util.spec_from_file_location("benchmarks_main", ROOT / "benchmarks" / "__main__.py")
+    assert spec and spec.loader
+    main = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = main  # its dataclass looks its module up there
+    try:
+        spec.loader.exec_module(main)
+    finally:
+        del sys.modules[spec.name]
+    assert set(main.BUDGET_S) == set(main.BENCHMARKS)
+    assert sum(main.BUDGET_S.values()) <= main.TOTAL_TARGET_S == 600
+    for name in main.BENCHMARKS:
+        assert (ROOT / "benchmarks" / f"bench_{name}.py").is_file(), name
