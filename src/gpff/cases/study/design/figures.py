@@ -51,9 +51,11 @@ def box_figure(metrics: Mapping[str, Any], metric: str, ylabel: str) -> Figure:
     left, right = fig.subplots(1, 2)
     _boxes(left, [d * UM for d in data], names, metrics["labels"])
     left.set_ylabel(ylabel)
-    _boxes(right, [(d / np.median(d) - 1.0) * 1e6 for d in data], names, metrics["labels"])
+    relative = [(d / np.median(d) - 1.0) * 1e6 for d in data]
+    _boxes(right, relative, names, metrics["labels"])
     right.axhline(0.0, color="k", lw=0.8)
-    right.set_yscale("symlog", linthresh=100.0)  # linear within ±100 ppm, logarithmic beyond
+    if max(float(np.max(np.abs(r))) for r in relative) > 100.0:  # a linear axis keeps its ticks within ±100 ppm
+        right.set_yscale("symlog", linthresh=100.0)  # linear within ±100 ppm, logarithmic beyond
     right.set_ylabel("run / median of its variant − 1 [ppm]")
     fig.tight_layout()
     return fig
