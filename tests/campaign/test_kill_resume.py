@@ -120,12 +120,15 @@ def _kill_repeatedly(new_campaign, startup: float, work: float) -> tuple[list[Pa
     Seeded random delays. Most of a run is Python start-up, so three kills in four wait
     until the run has opened its store and then a delay up to 1.2 times the work still to
     do (from the uninterrupted run); every fourth kill comes after a delay between 0.3 s
-    and the start-up time, from the start of the process.
+    and the start-up time, from the start of the process. When a machine busy with other
+    work runs slower than it did for the reference, kills that find no new trial double
+    the next delays (up to 64 times), so that the kills still reach into the run.
     """
     rng = np.random.default_rng(20240607)
     campaigns: list[Path] = []
     at_kill: list[int] = []
     done: int | None = None  # trials of the current campaign; None: it has finished
+    stretch = 1.0  # doubles after each kill that found no new trial: a loaded machine runs slower than the reference
     while len(at_kill) < KILLS:
         if done is None or done == N_TRIALS:  # killed after its last trial: nothing is left to write
             campaigns.append(new_campaign(len(campaigns)))
@@ -134,11 +137,13 @@ def _kill_repeatedly(new_campaign, startup: float, work: float) -> tuple[list[Pa
         if len(at_kill) % 4 == 3:
             delay = rng.uniform(0.3, max(startup, 0.4))
         else:
-            delay = rng.uniform(0.0, 1.2 * work * (1 - done / N_TRIALS) + 0.02)
+            delay = stretch * rng.uniform(0.0, 1.2 * work * (1 - done / N_TRIALS) + 0.02)
             _wait_until_store_opened(proc, campaigns[-1])
+        before = done
         if _killed_after(proc, delay):
             done = _consistent_trial_count(campaigns[-1], TRIALS_PER_POSITION)
             at_kill.append(done)
+            stretch = 1.0 if done > before else min(2.0 * stretch, 64.0)
         else:
             done = None
     if done is not None and done < N_TRIALS:

@@ -88,3 +88,10 @@ def connect_scheduler(address: str | None) -> str | None:
         return check_scheduler(address)
     except ImportError as exc:
         raise ValueError(str(exc)) from None
+
+
+def where_run(timings: dict[str, Any]) -> str:
+    """Where a study's sweeps ran, for its report: ``"2 job(s)"`` or ``"on the Dask cluster at tcp://…"``."""
+    scheduler = timings.get("scheduler", "local")
+    jobs = f"{timings['jobs']} job(s)"
+    return jobs if scheduler in (None, "local") else f"{jobs}, evaluation on the Dask cluster at {scheduler}"

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from gpff.cases._shared import where_run
 from gpff.cases.cs1.report._common import SECTIONS, _mm, _mm_list, _yes
 from gpff.report.html import HtmlReport
 
@@ -99,8 +100,7 @@ def _summary(r: HtmlReport, m: Mapping[str, Any]) -> None:
     rows.append(
         [
             "runtime of the study (learning, design, evaluation; the report's rendering not included)",
-            f"{m['runtime_s']:.1f} s ({m['timings_s']['evaluation_positions']} positions, "
-            f"{m['timings_s']['jobs']} job(s))",
+            f"{m['runtime_s']:.1f} s ({m['timings_s']['evaluation_positions']} positions, {where_run(m['timings_s'])})",
             "—",
         ]
     )

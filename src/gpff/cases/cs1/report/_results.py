@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from gpff.cases._shared import where_run
 from gpff.cases.cs1 import figures as figs
 from gpff.cases.cs1.report._common import SECTIONS, _at, _mm
 from gpff.report.html import HtmlReport
@@ -176,7 +177,7 @@ def _numbers(r: HtmlReport, m: Mapping[str, Any]) -> None:
     t = m["timings_s"]
     r.paragraph(
         f"Runtime {m['runtime_s']:.2f} s: learning and design {t['learning_and_design']:.2f} s, evaluation "
-        f"sweep {t['evaluation_sweep']:.2f} s ({t['evaluation_positions']} positions, {t['jobs']} job(s)); "
+        f"sweep {t['evaluation_sweep']:.2f} s ({t['evaluation_positions']} positions, {where_run(t)}); "
         f"gpff {m['gpff_version']}."
     )
 

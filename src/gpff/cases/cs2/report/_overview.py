@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from gpff.cases._shared import where_run
 from gpff.cases.cs2.report._common import SECTIONS, _list, _num, _yes
 from gpff.report.html import HtmlReport
 
@@ -74,7 +75,7 @@ def _summary(r: HtmlReport, m: Mapping[str, Any]) -> None:
         ],
         [
             "runtime of the study (learning, evaluation, validation; report not included)",
-            f"{m['runtime_s']:.1f} s ({m['timings_s']['jobs']} job(s))",
+            f"{m['runtime_s']:.1f} s ({where_run(m['timings_s'])})",
             "—",
         ],
     ]

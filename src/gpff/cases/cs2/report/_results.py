@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from gpff.cases._shared import where_run
 from gpff.cases.cs2 import figures as figs
 from gpff.cases.cs2.report._common import SECTIONS, _pos
 from gpff.report.html import HtmlReport
@@ -129,7 +130,7 @@ def _numbers(r: HtmlReport, m: Mapping[str, Any]) -> None:
     t = m["timings_s"]
     parts = ", ".join(f"{k} {v:.2f} s" for k, v in t.items() if isinstance(v, float))
     r.paragraph(
-        f"Runtime {m['runtime_s']:.2f} s: {parts} ({t['jobs']} job(s)); seed {m['seed']}; gpff {m['gpff_version']}."
+        f"Runtime {m['runtime_s']:.2f} s: {parts} ({where_run(t)}); seed {m['seed']}; gpff {m['gpff_version']}."
     )
 
 
