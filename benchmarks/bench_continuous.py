@@ -2,20 +2,25 @@
 
 Problem: the campaign of examples/beam-campaign.toml (1-D, 2 parameters, 501 candidates, 3 GP restarts),
 not run; 100 files of 10⁴ estimates each (seeded, at 100 distinct positions) appended with
-``Campaign.append_file`` (the setup, timed), then a further file of 10⁴ rows.
+``Campaign.append_file`` (the setup, timed), then further files of 10⁴ rows.
 
-Timed (one run each, wall time):
+Timed (wall time, one run each; the import floors best of 3), as a user meets them:
 
-- append of the further file (``Campaign.append_file``: read, repeated-row check, insert, statistics);
-- refit of the GPs (``Campaign.parameter_model`` of a freshly opened campaign: statistics read, fit);
-- status: the first after the append (computed: refit included) and the kept one, in process and as
-  ``gpff campaign status DIR`` in a new process (interpreter start-up and imports included).
+- the floors: a bare interpreter, ``import gpff.campaign``, and what every status process imports
+  (``gpff.cli``, the engine, the store: numpy and sqlite3), and ``gpff.gp`` (scikit-learn and scipy),
+  which a status that must refit the GPs imports;
+- the full hyperparameter search on the statistics (no fit kept yet), in process;
+- append of a further file of 10⁴ rows (``Campaign.append_file``: read, repeated-row check, insert,
+  statistics), in process;
+- refit of the GPs after it (``Campaign.parameter_model`` of a freshly opened campaign: statistics
+  read, search warm-started from the kept fit, see gpff.campaign.refit), compared with a full search
+  on the same data (LML and predictions);
+- status computed (in process, and as ``gpff campaign status DIR`` in a new process);
+- ``gpff campaign append DIR FILE`` as a new process (it refits and keeps the status), then
+  ``gpff campaign status DIR`` (new process, and in process) right after it;
+- unappend of a file of 10⁴ rows (``Campaign.unappend_file``), in process.
 
-Baselines measured in the same run, the code paths before store schema 4: the repeated-row check
-that decodes every stored estimate (``Store.estimates``), and the refit on the decoded estimates
-(``Campaign.training_data`` + ``ParameterModel.fit`` on 10⁶ rows).
-
-Targets: append ≤ 2 s, refit ≤ 1 s, status ≤ 1 s.
+Targets: append ≤ 2 s, refit ≤ 1 s, status ≤ 1 s (the issue's); unappend ≤ 2 s (as append).
 
 Run: ``PYTHONPATH=src .venv/bin/python benchmarks/bench_continuous.py``
 """
@@ -26,11 +31,15 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from gpff.campaign.engine import Campaign
+from gpff.campaign import factory
+from gpff.campaign.engine import Campaign, repeated_measurements
 from gpff.campaign.status import compute_status
 from gpff.campaign.store import STORE_NAME
 
@@ -49,100 +58,127 @@ def estimates_file(path: Path, seed: int) -> Path:
     return path
 
 
-def timed(fn):
+def timed(fn: Callable[[], Any]) -> tuple[float, Any]:
     t0 = time.perf_counter()
     value = fn()
     return time.perf_counter() - t0, value
 
 
-def verdict(t: float, target: float) -> str:
-    return f"≤ {target:g} s {'met' if t <= target else 'MISSED'}"
+def process(*args: str | Path) -> float:
+    """Wall time of ``python -m gpff.cli ARGS`` (a new process), s."""
+    return timed(
+        lambda: subprocess.run(
+            [sys.executable, "-m", "gpff.cli", *map(str, args)], check=True, stdout=subprocess.DEVNULL
+        )
+    )[0]
+
+
+def floor(code: str) -> float:
+    """Best of 3 wall times of ``python -c CODE``, s."""
+    return min(timed(lambda: subprocess.run([sys.executable, "-c", code], check=True))[0] for _ in range(3))
+
+
+def store_size(directory: Path) -> int:
+    """Bytes of the store on disk (the SQLite file and its -wal and -shm files)."""
+    return sum(p.stat().st_size for p in directory.glob(STORE_NAME + "*"))
+
+
+def line(label: str, t: float, target: float | None = None) -> None:
+    verdict = "" if target is None else f"≤ {target:g} s  {'met' if t <= target else 'MISSED'}"
+    print(f"  {label:<66} {t:>8.3f}  {verdict}")
 
 
 def main() -> None:
+    warnings.simplefilter("ignore")  # the fit's warnings (noise variance at a bound) are no timing
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         directory = folder / "campaign"
         Campaign.init(directory, EXAMPLE).close()
-        files = [estimates_file(folder / f"op-{i:03d}.npz", i) for i in range(N_FILES)]
-        t_setup = time.perf_counter()
         per_append = []
+        t_setup = time.perf_counter()
         with Campaign.open(directory) as c:
-            for f in files:
+            for i in range(N_FILES):
+                f = estimates_file(folder / f"op-{i:03d}.npz", i)
                 per_append.append(timed(lambda f=f: c.append_file(f))[0])
+                f.unlink()
         t_setup = time.perf_counter() - t_setup
-        for f in files:
-            f.unlink()
-        size = sum(p.stat().st_size for p in directory.glob(STORE_NAME + "*"))
-        print(f"campaign: {EXAMPLE.name}, {N_FILES} x {ROWS_PER_FILE} = {N_FILES * ROWS_PER_FILE} estimates at ")
+        size = store_size(directory)
+        n0 = N_FILES * ROWS_PER_FILE
         print(
-            f"  {N_POSITIONS} distinct positions; setup ({N_FILES} appends) {t_setup:.1f} s, one append "
-            f"{per_append[0]:.3f} s (first) ... {per_append[-1]:.3f} s (last)"
+            f"campaign: {EXAMPLE.name}, {N_FILES} files x {ROWS_PER_FILE} = {n0} estimates at {N_POSITIONS} positions"
         )
-        print(f"  store: {size / 2**20:.1f} MiB ({size / (N_FILES * ROWS_PER_FILE):.0f} bytes per estimate)")
+        print(
+            f"  setup ({N_FILES} appends) {t_setup:.1f} s, one append {per_append[0]:.3f} s (first) ... "
+            f"{per_append[-1]:.3f} s (last)"
+        )
+        print(f"  store on disk: {size / 2**20:.1f} MiB ({size / n0:.0f} bytes per estimate)")
+
+        print("import floors (new process, best of 3)                              time [s]")
+        line("python -c pass (interpreter start-up)", floor("pass"))
+        line('python -c "import gpff.campaign"', floor("import gpff.campaign"))
+        line(
+            "imports of every status process (gpff.cli, engine, store, status)",
+            floor("import gpff.cli, gpff.campaign.cli, gpff.campaign.engine, gpff.campaign.status"),
+        )
+        line("import gpff.gp (scikit-learn, scipy: a status that refits)", floor("import gpff.gp"))
+
+        print(f"steps at {n0} estimates                                             time [s]  target")
+        with Campaign.open(directory) as c:
+            _ = c.config  # the configuration parsed (status lines include it): no part of a refit
+            t_full, _ = timed(c.parameter_model)
+        line("refit, full search (no fit kept yet), in process", t_full, 1.0)
 
         further = estimates_file(folder / "further.npz", 10_000)
         with Campaign.open(directory) as c:
             t_append, n = timed(lambda: c.append_file(further))
-        cli = [sys.executable, "-m", "gpff.cli", "campaign", "status", str(directory)]
-        t_cli_first, _ = timed(lambda: subprocess.run(cli, check=True, stdout=subprocess.DEVNULL))  # computes, keeps
-        t_cli_kept, _ = timed(lambda: subprocess.run(cli, check=True, stdout=subprocess.DEVNULL))
+        line(f"append a file of {n} rows (Campaign.append_file), in process", t_append, 2.0)
         with Campaign.open(directory) as c:
-            t_stats, _ = timed(c.gp_statistics)  # the store's part of a refit: counts and statistics read
-        with Campaign.open(directory) as c:
-            t_fit, model = timed(c.parameter_model)
-        with Campaign.open(directory) as c:  # computed as the first status after an append is (refit included)
-            t_status_first, status = timed(lambda: compute_status(c))
-        with Campaign.open(directory) as c:
-            t_status_kept, _ = timed(c.status)
-
-        # baselines: the code paths before schema 4, on the same store
-        with Campaign.open(directory) as c:
-            t_old_check, stored = timed(
-                lambda: {np.concatenate([r.position, r.theta]).tobytes(): r.source for r in c.store.estimates()}
-            )
-            from gpff.campaign import factory
-
-            def old_refit():
-                x, y = c.training_data()
-                gp = c.config.gp
-                m = factory.build_parameter_model(gp, c.config.domain, c.config.seed, optimize=gp.optimize)
-                return m.fit(x, y)
-
-            t_old_fit, old_model = timed(old_refit)
-        q = c.candidates
-        mean_new, std_new = model.predict(q, return_std=True)
-        mean_old, std_old = old_model.predict(q, return_std=True)
-        size = sum(p.stat().st_size for p in directory.glob(STORE_NAME + "*"))
-        total = N_FILES * ROWS_PER_FILE + n
-        print(f"after a further file of {n} rows: {total} estimates, store {size / 2**20:.1f} MiB")
-        print(f"  {'step':<52} {'time [s]':>9}  {'baseline [s]':>12}  {'ratio':>7}  target")
+            _ = c.config
+            t_refit, model = timed(c.parameter_model)
+            warm = bool(c._kept_fit and c._kept_fit["warm"])
+            stats = c.gp_statistics()
+            cfg = c.config
+            cold = factory.build_parameter_model(cfg.gp, cfg.domain, cfg.seed, optimize=True)
+            cold = cold.fit_statistics(repeated_measurements(stats))
+            q = c.candidates
+        line(f"refit after the append ({'warm-started' if warm else 'full search'}), in process", t_refit, 1.0)
+        mean_w, std_w = model.predict(q, return_std=True)
+        mean_c, std_c = cold.predict(q, return_std=True)
         print(
-            f"  {'append a file of 10⁴ rows':<52} {t_append:>9.3f}  {t_old_check:>12.3f}  "
-            f"{t_old_check / t_append:>7.1f}  {verdict(t_append, 2.0)}"
+            f"    warm vs full search on the same data: LML {model.log_marginal_likelihood_} vs "
+            f"{cold.log_marginal_likelihood_} (difference {model.log_marginal_likelihood_ - cold.log_marginal_likelihood_}"
+            f" nats); max relative difference over the candidates: mean "
+            f"{np.max(np.abs(mean_w - mean_c) / np.abs(mean_c).max(axis=0)):.1e}, std "
+            f"{np.max(np.abs(std_w - std_c) / std_c):.1e}"
         )
-        print("    baseline: the repeated-row check alone as before (every stored estimate decoded)")
-        print(
-            f"  {'refit the GPs (statistics of 100 positions)':<52} {t_fit:>9.3f}  {t_old_fit:>12.3f}  "
-            f"{t_old_fit / t_fit:>7.1f}  {verdict(t_fit, 1.0)}"
+        with Campaign.open(directory) as c:
+            t_status_in, status = timed(lambda: compute_status(c))
+        line("status computed (fresh open: statistics, refit, decision), in process", t_status_in, 1.0)
+        t_cli_computed = process("campaign", "status", directory)
+        line("gpff campaign status DIR, computed (new process, keeps it)", t_cli_computed, 1.0)
+        t_cli_kept = process("campaign", "status", directory)
+        line("gpff campaign status DIR, kept (new process)", t_cli_kept, 1.0)
+
+        second = estimates_file(folder / "second.npz", 10_001)
+        t_cli_append = process("campaign", "append", directory, second)
+        line(
+            f"gpff campaign append DIR FILE ({ROWS_PER_FILE} rows; refits, keeps the status), new process",
+            t_cli_append,
+            2.0,
         )
-        print("    baseline: Campaign.training_data + ParameterModel.fit on the 10⁶ decoded estimates")
-        print(f"    of which reading the statistics from the store: {t_stats:.3f} s (the rest: the hyperparameter fit)")
-        for label, t in (
-            ("status, first after the append (in process, refit)", t_status_first),
-            ("status, kept (in process)", t_status_kept),
-            ("gpff campaign status DIR, first (new process)", t_cli_first),
-            ("gpff campaign status DIR, kept (new process)", t_cli_kept),
-        ):
-            print(f"  {label:<52} {t:>9.3f}  {'':>12}  {'':>7}  {verdict(t, 1.0)}")
-        rel_mean = np.max(np.abs(mean_new - mean_old) / np.maximum(np.abs(mean_old), 1e-300))
-        rel_std = np.max(np.abs(std_new - std_old) / std_old)
-        print(
-            f"  fit from statistics vs fit on the estimates: max relative difference over the candidates: "
-            f"mean {rel_mean:.1e}, std {rel_std:.1e}; lml {model.log_marginal_likelihood_} vs "
-            f"{old_model.log_marginal_likelihood_}"
-        )
-        print(f"  status: {len(status['hyperparameters'])} GP(s), next position {status['next_position']}")
+        t_cli_after = process("campaign", "status", directory)
+        line("gpff campaign status DIR right after it (new process)", t_cli_after, 1.0)
+        with Campaign.open(directory, readonly=True) as c:
+            t_status_after, _ = timed(c.status)
+        line("status right after it, in process (Campaign.open + status)", t_status_after, 1.0)
+
+        with Campaign.open(directory) as c:
+            t_unappend, m = timed(lambda: c.unappend_file(second))
+        line(f"unappend a file of {m} rows (Campaign.unappend_file), in process", t_unappend, 2.0)
+        size = store_size(directory)
+        total = n0 + n + m
+        print(f"store on disk at the end: {size / 2**20:.1f} MiB, {total} estimates ({m} withdrawn)")
+        print(f"status: {len(status['hyperparameters']['parameters'])} GP(s), next position {status['next_position']}")
 
 
 if __name__ == "__main__":

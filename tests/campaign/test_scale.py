@@ -18,9 +18,11 @@ from sklearn.gaussian_process.kernels import RBF, WhiteKernel
 from sklearn.gaussian_process.kernels import ConstantKernel as C
 
 import gpff.campaign.engine as engine
+from gpff import __version__
+from gpff.campaign import factory, refit
 from gpff.campaign.check import check_campaign
 from gpff.campaign.engine import Campaign, CampaignError, repeated_measurements
-from gpff.campaign.status import compute_status
+from gpff.campaign.status import STATUS_FORMAT, compute_status
 from gpff.campaign.store import STORE_NAME, Store
 from gpff.campaign.store_stats import row_key
 from gpff.gp import ParameterModel, aggregate, log_marginal_likelihood
@@ -238,3 +240,92 @@ def test_check_reports_damaged_statistics_and_row_keys(campaign_config, tmp_path
     assert any("id 5: row_key" in p for p in problems), problems
     assert any("count" in p and "differ" in p for p in problems), problems
     assert any("missing; the estimates hold" in p for p in problems), problems
+
+
+def _kept_fit(directory) -> dict:
+    with Store.open(directory, readonly=True) as store:
+        return store.derived_latest(refit.KEPT_NAME, refit._tag())
+
+
+def _full_search(c: Campaign):
+    cfg = c.config
+    model = factory.build_parameter_model(cfg.gp, cfg.domain, cfg.seed, optimize=True)
+    return model.fit_statistics(repeated_measurements(c.gp_statistics()))
+
+
+def test_refits_past_the_limit_are_warm_started_under_the_rule_and_find_the_full_search_optimum(
+    campaign_config, tmp_path, monkeypatch
+):
+    monkeypatch.setattr(engine, "FIT_FROM_ROWS_LIMIT", 10)
+    rng = np.random.default_rng(12)
+    sites = list(np.linspace(-0.25, 0.25, 9))
+    directory = tmp_path / "c"
+    files = {}
+    for name, where, n in (("a", sites, 200), ("b", sites, 10), ("c", sites, 15), ("d", [0.123], 1)):
+        files[name] = tmp_path / f"{name}.npz"
+        _write(files[name], *_rows(rng, where, n))
+    with _campaign(campaign_config, tmp_path) as c:
+        c.append_file(files["a"])
+        c.parameter_model()
+        first = c._kept_fit
+    assert first is not None and first["warm"] is False and first["full"]["n_total"] == 200
+    assert _kept_fit(directory) == first  # kept in the store, for the next process
+    with Campaign.open(directory) as c:  # 5 % more at the same positions: warm, from the kept fit
+        c.append_file(files["b"])
+        warm = c.parameter_model()
+        assert c._kept_fit["warm"] is True and c._kept_fit["full"] == first["full"]
+        full = _full_search(c)
+        assert c.parameter_model() is warm  # nothing changed: no refit
+    np.testing.assert_allclose(warm.log_marginal_likelihood_, full.log_marginal_likelihood_, rtol=1e-7)
+    for col in range(2):
+        np.testing.assert_allclose(warm.kernels_[col].theta, full.kernels_[col].theta, atol=5e-3)
+    with Campaign.open(directory) as c:  # 225 estimates > 1.1 x 200 since the last full search: a full search
+        c.append_file(files["c"])
+        c.parameter_model()
+        assert c._kept_fit["warm"] is False and c._kept_fit["full"]["n_total"] == 225
+    with Campaign.open(directory) as c:  # a new position: a full search
+        c.append_file(files["d"])
+        c.parameter_model()
+        assert c._kept_fit["warm"] is False and c._kept_fit["full"]["n_total"] == 226
+    with Campaign.open(directory) as c:  # a withdrawal (back to the 9 positions): a full search
+        c.unappend_file(files["d"])
+        model = c.parameter_model()
+        assert c._kept_fit["warm"] is False and c._kept_fit["full"]["withdrawn"] == 1
+        np.testing.assert_array_equal(model.log_marginal_likelihood_, _full_search(c).log_marginal_likelihood_)
+    with Campaign.open(directory) as c:  # the same data in a new process: warm, at the optimum at once
+        again = c.parameter_model()
+        assert c._kept_fit["warm"] is True
+    np.testing.assert_allclose(again.log_marginal_likelihood_, model.log_marginal_likelihood_, rtol=1e-10)
+
+
+def test_a_kept_fit_of_other_inputs_is_not_used(campaign_config, tmp_path, monkeypatch):
+    monkeypatch.setattr(engine, "FIT_FROM_ROWS_LIMIT", 10)
+    rng = np.random.default_rng(13)
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "a.npz", *_rows(rng, list(np.linspace(-0.25, 0.25, 7)), 100))
+        c.append_file(tmp_path / "a.npz")
+        c.parameter_model()
+        record = dict(c._kept_fit)
+        stats = c.gp_statistics()
+        inputs = refit.fit_inputs_digest(c)
+    assert refit.warm_starts(record, inputs, stats, 0) is not None
+    assert refit.warm_starts(record, "0" * 64, stats, 0) is None  # other configuration or gpff version
+    assert refit.warm_starts(record, inputs, stats, 1) is None  # an estimate withdrawn since
+    assert refit.warm_starts({**record, "format": 0}, inputs, stats, 0) is None
+    assert refit.warm_starts({**record, "optima": "junk"}, inputs, stats, 0) is None  # a damaged cache
+    assert refit.warm_starts(None, inputs, stats, 0) is None
+
+
+def test_append_and_unappend_keep_the_status_so_that_status_is_answered_from_the_store(campaign_config, tmp_path, gpff):
+    directory = tmp_path / "c"
+    assert gpff("campaign", "init", directory, "--config", campaign_config())[0] == 0
+    _write(tmp_path / "a.npz", *_rows(np.random.default_rng(14), [-0.2, -0.1, 0.0, 0.1, 0.2], 30))
+    tag = f"status-{STATUS_FORMAT}/gpff-{__version__}"
+    for command in (("append", directory, tmp_path / "a.npz"), ("unappend", directory, "--file", tmp_path / "a.npz")):
+        rc, out, err = gpff("campaign", *command)
+        assert rc == 0 and err == "", err
+        with Store.open(directory, readonly=True) as store:
+            kept = store.derived("status", tag)
+        assert kept is not None
+        with Campaign.open(directory, readonly=True) as c:
+            assert kept == compute_status(c)

@@ -179,8 +179,27 @@ def _cmd_append(args: argparse.Namespace) -> int:
     with _open(args.directory) as c:
         added = c.append_file(args.file, allow_repeats=args.allow_repeats)
         n = c.store.gp_data_count()
-    print(f"appended {added} estimate(s) from {args.file}; the GPs now have {n} data")
+        print(f"appended {added} estimate(s) from {args.file}; the GPs now have {n} data")
+        sys.stdout.flush()
+        _keep_status(c)
     return 0
+
+
+def _keep_status(campaign: Any) -> None:
+    """After ``append``/``unappend``: refit the GPs and keep the status, so that ``status`` is answered from the store.
+
+    The estimates are committed already: a status that cannot be computed now is reported on stderr
+    (the next ``status`` says why in full) and is no failure of the command.
+    """
+    try:
+        with warnings.catch_warnings():  # the fit's warnings are the status's to report
+            warnings.simplefilter("ignore")
+            campaign.status()
+    except (*USER_ERRORS, ArithmeticError) as exc:
+        print(
+            f"note: the status was not computed ({_one_line(exc)}); 'gpff campaign status' computes it",
+            file=sys.stderr,
+        )
 
 
 def _row_range(text: str | None) -> tuple[int, int] | None:
@@ -201,11 +220,13 @@ def _cmd_unappend(args: argparse.Namespace) -> int:
     with _open(args.directory) as c:
         n = c.unappend_file(args.file, reason=args.reason or "", rows=rows)
         left = c.store.gp_data_count()
-    which = "" if rows is None else f" (rows {rows[0]}-{rows[1]})"
-    print(
-        f"took back {n} estimate(s){which} appended from {args.file} (recorded in the store's history); "
-        f"the GPs now have {left} data"
-    )
+        which = "" if rows is None else f" (rows {rows[0]}-{rows[1]})"
+        print(
+            f"took back {n} estimate(s){which} appended from {args.file} (recorded in the store's history); "
+            f"the GPs now have {left} data"
+        )
+        sys.stdout.flush()
+        _keep_status(c)
     return 0
 
 

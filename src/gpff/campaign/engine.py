@@ -18,9 +18,10 @@ to :mod:`gpff.campaign.appended`; planning and recording a trial live in
 ``campaign_id``); its request ids start with the id's first TAG_LENGTH hex
 digits.
 
-Only the standard library, numpy, the configuration and the store are imported
-with this module; the numerical stack is imported when first needed, so that a
-status the store has kept (:meth:`Campaign.status`) is answered without it.
+Only the standard library, numpy and the store are imported with this module;
+the configuration's schema (pydantic) when the configuration is first read, and
+the numerical stack when first needed, so that a status the store has kept
+(:meth:`Campaign.status`) is answered without either.
 """
 
 from __future__ import annotations
@@ -34,11 +35,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from gpff import __version__
-from gpff.campaign.config import CampaignConfig, ConfigError, dumps_toml, load_config, parse_config
 from gpff.campaign.store import DecisionRecord, PositionStatistics, Store, StoreError, TrialRecord
 from gpff.campaign.trials import TAG_LENGTH, Array, CampaignError, CampaignWarning, TrialPlan, _Trials
 
 if TYPE_CHECKING:  # pragma: no cover
+    from gpff.campaign.config import CampaignConfig
     from gpff.feedforward import PositionDependentFeedforward
     from gpff.gp import ParameterModel, RepeatedMeasurements
     from gpff.machines.base import Machine
@@ -87,6 +88,8 @@ class Campaign(_Trials):
         self.store = store
         self.directory = directory
         self._model: tuple[str, ParameterModel] | None = None  # (Store.data_state(), GPs fitted on those data)
+        self._stats: tuple[str, PositionStatistics | None] | None = None  # (Store.data_state(), gp_statistics())
+        self._kept_fit: dict[str, Any] | None = None  # the last fit from statistics (gpff.campaign.refit)
         self._pending: tuple[tuple[int, str], DecisionRecord] | None = None  # ((step, data state), decision)
 
     # -- lifecycle ----------------------------------------------------------------------
@@ -97,6 +100,8 @@ class Campaign(_Trials):
         ``header`` is written as ``#`` comment lines above the stored configuration record
         (``config.text``), e.g. to say which program made the campaign.
         """
+        from gpff.campaign.config import CampaignConfig, dumps_toml, load_config
+
         directory = Path(directory)
         if directory.exists() and not directory.is_dir():
             raise CampaignError(f"{directory} is a file, not a directory: give a new directory for the campaign")
@@ -137,6 +142,8 @@ class Campaign(_Trials):
     def config(self) -> CampaignConfig:
         """The configuration (of an opened campaign: parsed from the store, and validated, on first use)."""
         if self._config is None:
+            from gpff.campaign.config import ConfigError, parse_config
+
             try:
                 self._config = parse_config(self._stored_text or "", stored=True)
             except (ConfigError, ValueError) as exc:  # the record, not the user's file: say so
@@ -159,6 +166,7 @@ class Campaign(_Trials):
     def _check_buildable(self) -> None:
         """Build every ingredient once, so that a bad configuration fails before the store exists."""
         from gpff.campaign import exchange, factory
+        from gpff.campaign.config import ConfigError
         from gpff.ilc import learning_matrices
 
         cfg = self.config
@@ -199,6 +207,8 @@ class Campaign(_Trials):
 
     def _check_prior(self) -> None:
         """The prior measurement covariance must be computable at the candidates (kernel fits the domain)."""
+        from gpff.campaign.config import ConfigError
+
         cfg = self.config
         model = self._prior_model()
         for i in range(self.basis.n_parameters):
@@ -283,9 +293,12 @@ class Campaign(_Trials):
         More than :data:`FIT_FROM_ROWS_LIMIT` estimates in a store of schema 4: the store's
         :meth:`~gpff.campaign.store.Store.position_statistics` (no estimate is decoded); else None.
         """
-        if self.store.gp_data_count() <= FIT_FROM_ROWS_LIMIT:
-            return None
-        return self.store.position_statistics()
+        key = self.store.data_state()  # estimates are appended or withdrawn, never changed
+        if self._stats is not None and self._stats[0] == key:
+            return self._stats[1]
+        stats = None if self.store.gp_data_count() <= FIT_FROM_ROWS_LIMIT else self.store.position_statistics()
+        self._stats = (key, stats)
+        return stats
 
     def training_positions(self) -> Array:
         """Positions of the GP data (n, d), m: every estimate's, or each distinct one's once past the limit."""
@@ -296,7 +309,8 @@ class Campaign(_Trials):
         """GPs on the current data (hyperparameters fixed until enough positions).
 
         Fitted on the estimates, or, past :data:`FIT_FROM_ROWS_LIMIT` of them, on the store's
-        per-position statistics (:meth:`gp_statistics`: the same likelihood, to rounding).
+        per-position statistics (:meth:`gp_statistics`: the same likelihood, to rounding), the
+        hyperparameter search then warm-started from the last fit (:mod:`gpff.campaign.refit`).
         """
         from gpff.campaign import factory
 
@@ -312,7 +326,11 @@ class Campaign(_Trials):
             n_unique = stats.positions.shape[0]
         optimize = gp.optimize and n_unique >= gp.min_positions_to_fit
         model = factory.build_parameter_model(gp, self.config.domain, self.config.seed, optimize=optimize)
-        if stats is not None:
+        if stats is not None and optimize:
+            from gpff.campaign.refit import refit
+
+            model = refit(self, model, stats)
+        elif stats is not None:
             model = model.fit_statistics(repeated_measurements(stats))
         elif x.shape[0]:
             model = model.fit(x, y)
@@ -448,6 +466,8 @@ class Campaign(_Trials):
 
 def _is_stored_text(config: CampaignConfig) -> bool:
     """True if ``config`` is what its TOML text parses to (then a status computed from it may be kept)."""
+    from gpff.campaign.config import ConfigError, parse_config
+
     try:
         return bool(parse_config(config.text) == config)
     except ConfigError:

@@ -394,6 +394,22 @@ class Store(_RowReader, _History, _Statistics):
         except (TypeError, ValueError):  # a damaged cache is no record: computed again
             return None
 
+    def derived_latest(self, name: str, tag: str) -> Any:
+        """The value ``name`` last kept with ``tag``, at whatever state it was kept (None if none).
+
+        For values that stay useful once the store moved on, e.g. the hyperparameters a refit starts from.
+        """
+        try:
+            row = self._db.execute("SELECT tag, value FROM derived WHERE name = ?", (name,)).fetchone()
+        except sqlite3.OperationalError:  # no such table: nothing was kept yet
+            return None
+        if row is None or not isinstance(row[0], str) or not row[0].startswith(f"{tag}/"):
+            return None
+        try:
+            return json.loads(row[1])
+        except (TypeError, ValueError):
+            return None
+
     def keep_derived(self, name: str, tag: str, state: str, value: Any) -> bool:
         """Keep ``value`` (JSON-able), computed from the store at ``state``, unless anything was recorded since.
 

@@ -291,10 +291,13 @@ class _Statistics:
 
     def gp_data_count(self) -> int:
         """Number of estimates that are GP data (stored, not withdrawn); no row is decoded."""
-        n = int(self._db.execute("SELECT COUNT(*) FROM estimates").fetchone()[0])
-        if self._stored_version() >= 3:
-            n -= int(self._db.execute("SELECT COUNT(*) FROM withdrawn_estimates").fetchone()[0])
-        return n
+        return int(self._db.execute("SELECT COUNT(*) FROM estimates").fetchone()[0]) - self.withdrawn_count()
+
+    def withdrawn_count(self) -> int:
+        """Number of estimate rows taken back (0 for a store of a schema before 3); no row is decoded."""
+        if self._stored_version() < 3:
+            return 0
+        return int(self._db.execute("SELECT COUNT(*) FROM withdrawn_estimates").fetchone()[0])
 
     def position_statistics(self) -> PositionStatistics | None:
         """The statistics of the GP data per distinct position; None for a store of a schema before 4."""

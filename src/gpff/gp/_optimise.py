@@ -25,8 +25,27 @@ def optimise_hyperparameters(
     prior_mean: float | None,
     rng: np.random.Generator,
     n_restarts: int,
-) -> tuple[Kernel, float]:
-    """Maximise the exact LML over [kernel.theta, log σ²] with seeded restarts."""
+    warm_start: NDArray[np.float64] | None = None,
+) -> tuple[Kernel, float, NDArray[np.float64]]:
+    """Maximise the exact LML over x = [kernel.theta, log σ²] (log space) with seeded restarts.
+
+    Cold (``warm_start=None``): L-BFGS-B from the initial hyperparameters and from ``n_restarts``
+    points drawn uniformly in the log bounds by ``rng``. Warm: from each row of ``warm_start``
+    (n_starts, n_x), clipped into the bounds, instead (no point is drawn), e.g. the optima of a
+    previous fit's starts on data that changed little: each start then continues its own basin
+    of attraction and converges in a few iterations. Either way the result is the best optimum
+    found, judged on the LML of ``data``.
+
+    Returns
+    -------
+    kernel : Kernel
+        A clone of ``kernel`` at the best optimum.
+    noise : float
+        σ² at it (unit²; ``noise`` itself when not free).
+    optima : ndarray, shape (n_starts, n_x)
+        The optimum each start converged to, in start order (failed starts: their start), the
+        ``warm_start`` of a later fit. n_x = kernel.n_dims (+ 1 with a free noise variance).
+    """
     p = kernel.n_dims
     free_noise = noise_lohi is not None
     bounds = kernel.bounds.reshape(-1, 2)
@@ -34,7 +53,7 @@ def optimise_hyperparameters(
         with np.errstate(divide="ignore"):  # a bound of 0 (underflow) is refused below, by name
             bounds = np.vstack([bounds, np.log(noise_lohi)])
     if bounds.shape[0] == 0:
-        return kernel, noise
+        return kernel, noise, np.zeros((1, 0))
     if not np.all(np.isfinite(bounds)):
         # bounds scale with the data (v = mean(y²)): an overflowing or underflowing v gives log bounds of ±inf
         raise ValueError(
@@ -54,21 +73,33 @@ def optimise_hyperparameters(
         return -lml, -(grad if free_noise else grad[:p])
 
     x0 = kernel.theta if not free_noise else np.append(kernel.theta, math.log(noise))
-    starts = [np.clip(x0, bounds[:, 0], bounds[:, 1])]
-    starts += [rng.uniform(bounds[:, 0], bounds[:, 1]) for _ in range(n_restarts)]
+    if warm_start is None:
+        starts = [np.clip(x0, bounds[:, 0], bounds[:, 1])]
+        starts += [rng.uniform(bounds[:, 0], bounds[:, 1]) for _ in range(n_restarts)]
+    else:
+        warm = np.asarray(warm_start, dtype=float)
+        if warm.ndim != 2 or warm.shape[0] < 1 or warm.shape[1] != bounds.shape[0] or not np.all(np.isfinite(warm)):
+            raise ValueError(
+                f"parameter {col + 1}: warm_start must be finite starts of shape (n_starts >= 1, {bounds.shape[0]}) "
+                f"(log hyperparameters), got shape {warm.shape}"
+            )
+        starts = [np.clip(x, bounds[:, 0], bounds[:, 1]) for x in warm]
     best_x, best_f = None, np.inf
+    optima = np.array(starts, dtype=float)
     # The matrices are tiny (n_u x n_u): threaded BLAS only adds synchronisation.
     # Measured on 2 shared cores: L-BFGS-B's setulb took ~4 ms per call with the
     # default OpenBLAS threads and ~0.05 ms single-threaded (a 7x slower fit).
     with threadpool_limits(limits=1, user_api="blas"):
-        for x_start in starts:
+        for i, x_start in enumerate(starts):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 res = scipy.optimize.minimize(objective, x_start, jac=True, method="L-BFGS-B", bounds=bounds)
+            if np.isfinite(res.fun):
+                optima[i] = res.x
             if np.isfinite(res.fun) and res.fun < best_f:
                 best_x, best_f = res.x, float(res.fun)
     if best_x is None:
         raise RuntimeError("every optimiser start failed (covariance not positive definite); check the bounds")
     out = clone(kernel)
     out.theta = best_x[:p]
-    return out, (math.exp(best_x[p]) if free_noise else noise)
+    return out, (math.exp(best_x[p]) if free_noise else noise), optima

@@ -130,6 +130,10 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
         Training estimates.
     data_ : RepeatedMeasurements
         Their sufficient statistics per unique position.
+    optima_ : list of ndarray, shape (n_starts, n_x) each
+        Per parameter: the optimum of every start of the hyperparameter search, in start order, as
+        x = [kernel.theta, log σ²] (log space; σ² left out when fixed); the ``warm_start`` of a later
+        fit. Shape (0, 0) with ``optimizer=None``.
     """
 
     def __init__(
@@ -183,7 +187,9 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
         return np.where(widths > 0.0, widths, widths.max())
 
     # ------------------------------------------------------------------ fit
-    def fit(self, positions: ArrayLike, estimates: ArrayLike) -> ParameterModel:
+    def fit(
+        self, positions: ArrayLike, estimates: ArrayLike, *, warm_start: Sequence[ArrayLike] | None = None
+    ) -> ParameterModel:
         """Fit one GP per parameter column.
 
         Parameters
@@ -192,6 +198,12 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
             Positions of the estimates in m; repeats are expected.
         estimates : array_like, shape (N, nθ) or (N,) for nθ = 1
             Parameter estimates, each column in its parameter's unit.
+        warm_start : sequence of array_like, shape (n_starts, n_x) each, optional
+            Per parameter, the points the hyperparameter search starts from instead of the initial
+            hyperparameters and the ``n_restarts`` random points: e.g. ``optima_`` of a fit of the same
+            configuration on data that changed little since (each start continues its own optimum, in
+            a few iterations). The result is still the best LML optimum the starts converge to; which
+            data change little enough is the caller's rule (e.g. :mod:`gpff.campaign.refit`).
 
         Returns
         -------
@@ -200,9 +212,11 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
         self._check_config()
         X = _as_positions(positions, "positions")
         Y = _as_estimates(estimates, X.shape[0], "estimates")
-        return self._fit(X, Y, aggregate(X, Y))
+        return self._fit(X, Y, aggregate(X, Y), warm_start)
 
-    def fit_statistics(self, data: RepeatedMeasurements) -> ParameterModel:
+    def fit_statistics(
+        self, data: RepeatedMeasurements, *, warm_start: Sequence[ArrayLike] | None = None
+    ) -> ParameterModel:
         """Fit from the sufficient statistics of the estimates instead of the estimates themselves.
 
         The likelihood, the hyperparameters and the posterior depend on the data only through ``data``
@@ -216,6 +230,8 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
         data : RepeatedMeasurements
             Unique positions (n_u, d) in m, means (n_u, nθ), counts (n_u,), sum of squares (nθ,) and
             ``inverse`` (N,), e.g. ``numpy.repeat(numpy.arange(n_u), counts)``.
+        warm_start : sequence of array_like, optional
+            As in :meth:`fit`.
 
         Returns
         -------
@@ -231,11 +247,17 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
         if ss.shape != (means.shape[1],) or not np.all(np.isfinite(ss)) or np.any(ss < 0):
             raise ValueError(f"data.sum_squares must be {means.shape[1]} finite values >= 0, got {ss.tolist()}")
         inverse = np.asarray(data.inverse, dtype=np.int64)
-        return self._fit(X[inverse], means[inverse], data)
+        return self._fit(X[inverse], means[inverse], data, warm_start)
 
-    def _fit(self, X: NDArray, Y: NDArray, data: RepeatedMeasurements) -> ParameterModel:
+    def _fit(
+        self, X: NDArray, Y: NDArray, data: RepeatedMeasurements, warm_start: Sequence[ArrayLike] | None = None
+    ) -> ParameterModel:
         """Fit on raw data (N rows) summarised by ``data``."""
         specs = parameter_specs(self.kernel, self.mean, self.noise_variance, self.noise_variance_bounds, Y.shape[1])
+        if warm_start is not None and len(warm_start) != len(specs):
+            raise ValueError(
+                f"warm_start must hold one array of starts per parameter ({len(specs)}), got {len(warm_start)}"
+            )
         distinct = _distinct_positions(data.positions)
         if self.optimizer is not None and distinct < self.min_unique_positions:
             raise ValueError(
@@ -248,21 +270,32 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
             if any(sp.noise is None for sp in specs):
                 raise ValueError("optimizer=None keeps hyperparameters fixed, so pass noise_variance")
         rng = np.random.default_rng(self.random_state)
-        fitted = [self._fit_parameter(sp, X, data, col, rng) for col, sp in enumerate(specs)]
-        kernels = [k for k, _, _ in fitted]
-        noise = np.array([s2 for _, s2, _ in fitted])
-        self._set_state(X, Y, data, kernels, noise, np.array([mu for _, _, mu in fitted]))
+        fitted = [
+            self._fit_parameter(sp, X, data, col, rng, None if warm_start is None else np.asarray(warm_start[col]))
+            for col, sp in enumerate(specs)
+        ]
+        kernels = [k for k, _, _, _ in fitted]
+        noise = np.array([s2 for _, s2, _, _ in fitted])
+        self._set_state(X, Y, data, kernels, noise, np.array([mu for _, _, mu, _ in fitted]))
+        self.optima_ = [opt for _, _, _, opt in fitted]
         self.log_marginal_likelihood_ = np.array(
             [log_marginal_likelihood(k, data, noise[c], specs[c].fixed_mean, column=c) for c, k in enumerate(kernels)]
         )
         return self
 
     def _fit_parameter(
-        self, spec: _ParameterSpec, X: NDArray, data: RepeatedMeasurements, col: int, rng: np.random.Generator
-    ) -> tuple[Kernel, float, float]:
-        """Hyperparameters of one GP: (kernel, noise variance, prior mean used)."""
+        self,
+        spec: _ParameterSpec,
+        X: NDArray,
+        data: RepeatedMeasurements,
+        col: int,
+        rng: np.random.Generator,
+        warm_start: NDArray | None = None,
+    ) -> tuple[Kernel, float, float, NDArray[np.float64]]:
+        """Hyperparameters of one GP: (kernel, noise variance, prior mean used, optima of the search's starts)."""
         kernel: Kernel
         noise: float
+        optima = np.zeros((0, 0))
         if self.optimizer is None:
             if spec.kernel is None or spec.noise is None:  # fit() refuses this before any work
                 raise ValueError("optimizer=None keeps hyperparameters fixed, so pass kernel and noise_variance")
@@ -283,12 +316,12 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
                 start = ss / dof if dof > 0 and ss > 0 else 1e-2 * var
             if noise_lohi is not None:
                 start = float(np.clip(start, *noise_lohi))
-            kernel, noise = optimise_hyperparameters(
-                kernel, float(start), noise_lohi, data, col, spec.fixed_mean, rng, self.n_restarts
+            kernel, noise, optima = optimise_hyperparameters(
+                kernel, float(start), noise_lohi, data, col, spec.fixed_mean, rng, self.n_restarts, warm_start
             )
             _warn_if_at_bound(noise, noise_lohi, col)
         f = _factor(kernel(data.positions), data.counts.astype(float), data.means[:, col], noise, spec.fixed_mean)
-        return kernel, noise, f.mean
+        return kernel, noise, f.mean, optima
 
     def _set_state(
         self,
