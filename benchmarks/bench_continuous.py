@@ -99,7 +99,9 @@ def main() -> None:
         with Campaign.open(directory) as c:
             for i in range(N_FILES):
                 f = estimates_file(folder / f"op-{i:03d}.npz", i)
-                per_append.append(timed(lambda f=f: c.append_file(f))[0])
+                t0 = time.perf_counter()
+                c.append_file(f)
+                per_append.append(time.perf_counter() - t0)
                 f.unlink()
         t_setup = time.perf_counter() - t_setup
         size = store_size(directory)
@@ -137,6 +139,7 @@ def main() -> None:
             t_refit, model = timed(c.parameter_model)
             warm = bool(c._kept_fit and c._kept_fit["warm"])
             stats = c.gp_statistics()
+            assert stats is not None  # past FIT_FROM_ROWS_LIMIT
             cfg = c.config
             cold = factory.build_parameter_model(cfg.gp, cfg.domain, cfg.seed, optimize=True)
             cold = cold.fit_statistics(repeated_measurements(stats))

@@ -329,3 +329,30 @@ def test_append_and_unappend_keep_the_status_so_that_status_is_answered_from_the
         assert kept is not None
         with Campaign.open(directory, readonly=True) as c:
             assert kept == compute_status(c)
+
+
+def test_status_and_report_past_the_limit_decode_no_estimate(campaign_config, tmp_path, monkeypatch):
+    rng = np.random.default_rng(15)
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "a.npz", *_rows(rng, [-0.2, -0.1, 0.0, 0.1, 0.2], 40))
+        c.append_file(tmp_path / "a.npz")
+        c.unappend_file(tmp_path / "a.npz", rows=(1, 3))
+        x, y = c.training_data()
+    monkeypatch.setattr(engine, "FIT_FROM_ROWS_LIMIT", 10)
+
+    def refused(self):
+        raise AssertionError("an estimate was decoded")
+
+    monkeypatch.setattr(Store, "estimates", refused)
+    from gpff.campaign.snapshot import campaign_snapshot
+
+    with Campaign.open(tmp_path / "c", readonly=True) as c:
+        status = compute_status(c)
+        snap = campaign_snapshot(c)
+    assert status["hyperparameters"]["optimized"]
+    two_pass = aggregate(x, y)
+    assert snap.train_means
+    np.testing.assert_array_equal(snap.train_x, two_pass.positions)
+    np.testing.assert_array_equal(snap.train_y, two_pass.means)
+    rows = dict(snap.summary)
+    assert any(v == "37 (37 from normal operation)" for v in rows.values()), rows

@@ -128,6 +128,9 @@ def _gp_section(page: HtmlReport, snap: CampaignSnapshot) -> None:
         caption = (
             f"Posterior mean ± 2σ of every parameter over the domain, with the {snap.train_x.shape[0]} "
             f"estimates at {n} positions used as training data."
+            if not snap.train_means
+            else f"Posterior mean ± 2σ of every parameter over the domain, with the mean of the estimates at "
+            f"each of the {n} training positions."
         )
         if _shade_extrapolated(fig, snap):
             caption += " Grey: extrapolated (see below)."

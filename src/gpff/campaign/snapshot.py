@@ -105,6 +105,10 @@ class CampaignSnapshot:
         GP training positions, m.
     train_y : ndarray, shape (n, nθ)
         GP training estimates.
+    train_means : bool
+        True past :data:`gpff.campaign.engine.FIT_FROM_ROWS_LIMIT` estimates: then ``train_x`` holds
+        each distinct position once and ``train_y`` the mean of its estimates (read from the store's
+        statistics, no estimate decoded).
     query : ndarray, shape (n_q, d)
         Positions of the posterior below, m.
     mean, std : ndarray, shape (n_q, nθ), or None
@@ -135,6 +139,7 @@ class CampaignSnapshot:
     std: Array | None
     hyperparameters: dict[str, Any]
     extrapolation: dict[str, Any] | None = None
+    train_means: bool = False
 
     @property
     def dim(self) -> int:
@@ -161,16 +166,21 @@ def campaign_snapshot(campaign: Campaign) -> CampaignSnapshot:
     names = tuple(campaign.basis.names)
     steps = tuple(_step_view(d, store.trials(d.step), len(names)) for d in store.decisions())
     status = campaign.status()
-    train_x, train_y = campaign.training_data()
+    stats = campaign.gp_statistics()
+    if stats is None:
+        train_x, train_y = campaign.training_data()
+        n_estimates = train_x.shape[0]
+    else:  # past FIT_FROM_ROWS_LIMIT: each distinct position once, with the mean of its estimates (none decoded)
+        train_x, train_y, n_estimates = stats.positions, stats.means, stats.n_total
     domain = np.column_stack([cfg.domain.lower, cfg.domain.upper]).astype(float)
     candidates = np.asarray(campaign.candidates, dtype=float)
     query = _query_positions(candidates, domain)
     mean = std = None
     if train_x.shape[0]:
         mean, std = campaign.parameter_model().predict(query, return_std=True)
-    n_operation = sum(1 for e in store.estimates() if e.step is None)
+    n_operation = store.operation_count()
     completed = campaign.completed_steps()
-    summary = _summary_rows(campaign, status, steps, completed, train_x.shape[0], n_operation)
+    summary = _summary_rows(campaign, status, steps, completed, n_estimates, n_operation)
     return CampaignSnapshot(
         title=f"gpff campaign report: {Path(campaign.directory).resolve().name}",
         summary=tuple(summary),
@@ -185,6 +195,7 @@ def campaign_snapshot(campaign: Campaign) -> CampaignSnapshot:
         finished=bool(status["finished"]),
         train_x=train_x,
         train_y=train_y,
+        train_means=stats is not None,
         query=query,
         mean=mean,
         std=std,

@@ -299,6 +299,13 @@ class _Statistics:
             return 0
         return int(self._db.execute("SELECT COUNT(*) FROM withdrawn_estimates").fetchone()[0])
 
+    def operation_count(self) -> int:
+        """Number of estimates from normal operation (no trial step) that are GP data; no row is decoded."""
+        sql = "SELECT COUNT(*) FROM estimates WHERE step IS NULL"
+        if self._stored_version() >= 3:
+            sql += " AND id NOT IN (SELECT estimate_id FROM withdrawn_estimates)"
+        return int(self._db.execute(sql).fetchone()[0])
+
     def position_statistics(self) -> PositionStatistics | None:
         """The statistics of the GP data per distinct position; None for a store of a schema before 4."""
         if not self._has_statistics():
