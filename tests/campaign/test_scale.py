@@ -253,52 +253,53 @@ def _full_search(c: Campaign):
     return model.fit_statistics(repeated_measurements(c.gp_statistics()))
 
 
-def test_refits_past_the_limit_are_warm_started_under_the_rule_and_find_the_full_search_optimum(
+def test_a_refit_of_the_same_statistics_takes_the_kept_fit_bit_for_bit_and_new_data_search_again(
     campaign_config, tmp_path, monkeypatch
 ):
     monkeypatch.setattr(engine, "FIT_FROM_ROWS_LIMIT", 10)
     rng = np.random.default_rng(12)
     sites = list(np.linspace(-0.25, 0.25, 9))
     directory = tmp_path / "c"
-    files = {}
-    for name, where, n in (("a", sites, 200), ("b", sites, 10), ("c", sites, 15), ("d", [0.123], 1)):
-        files[name] = tmp_path / f"{name}.npz"
-        _write(files[name], *_rows(rng, where, n))
+    for name, n in (("a", 200), ("b", 10)):
+        _write(tmp_path / f"{name}.npz", *_rows(rng, sites, n))
+    searches = [0]
+    search = ParameterModel.fit_statistics
+
+    def counted(self, data, *, warm_start=None, refine=True):
+        searches[0] += warm_start is None or refine
+        return search(self, data, warm_start=warm_start, refine=refine)
+
+    monkeypatch.setattr(ParameterModel, "fit_statistics", counted)
     with _campaign(campaign_config, tmp_path) as c:
-        c.append_file(files["a"])
-        c.parameter_model()
-        first = c._kept_fit
-    assert first is not None and first["warm"] is False and first["full"]["n_total"] == 200
-    assert _kept_fit(directory) == first  # kept in the store, for the next process
-    with Campaign.open(directory) as c:  # 5 % more at the same positions: warm, from the kept fit
-        c.append_file(files["b"])
-        warm = c.parameter_model()
-        assert c._kept_fit["warm"] is True and c._kept_fit["full"] == first["full"]
-        full = _full_search(c)
-        assert c.parameter_model() is warm  # nothing changed: no refit
-    np.testing.assert_allclose(warm.log_marginal_likelihood_, full.log_marginal_likelihood_, rtol=1e-7)
-    for col in range(2):
-        np.testing.assert_allclose(warm.kernels_[col].theta, full.kernels_[col].theta, atol=5e-3)
-    with Campaign.open(directory) as c:  # 225 estimates > 1.1 x 200 since the last full search: a full search
-        c.append_file(files["c"])
-        c.parameter_model()
-        assert c._kept_fit["warm"] is False and c._kept_fit["full"]["n_total"] == 225
-    with Campaign.open(directory) as c:  # a new position: a full search
-        c.append_file(files["d"])
-        c.parameter_model()
-        assert c._kept_fit["warm"] is False and c._kept_fit["full"]["n_total"] == 226
-    with Campaign.open(directory) as c:  # a withdrawal (back to the 9 positions): a full search
-        c.unappend_file(files["d"])
-        model = c.parameter_model()
-        assert c._kept_fit["warm"] is False and c._kept_fit["full"]["withdrawn"] == 1
-        np.testing.assert_array_equal(model.log_marginal_likelihood_, _full_search(c).log_marginal_likelihood_)
-    with Campaign.open(directory) as c:  # the same data in a new process: warm, at the optimum at once
+        c.append_file(tmp_path / "a.npz")
+        first = c.parameter_model()
+        record = c._kept_fit
+        assert record is not None and searches[0] == 1
+    assert _kept_fit(directory) == record  # kept in the store, for the next process
+    with Campaign.open(directory) as c:  # the same statistics in a new process: the kept fit, no search
         again = c.parameter_model()
-        assert c._kept_fit["warm"] is True
-    np.testing.assert_allclose(again.log_marginal_likelihood_, model.log_marginal_likelihood_, rtol=1e-10)
+        assert searches[0] == 1
+        assert c.parameter_model() is again  # nothing changed: no refit at all
+    assert [k.theta.tolist() for k in again.kernels_] == [k.theta.tolist() for k in first.kernels_]
+    assert again.noise_variance_.tolist() == first.noise_variance_.tolist()
+    assert again.log_marginal_likelihood_.tolist() == first.log_marginal_likelihood_.tolist()
+    q = np.linspace(-0.25, 0.25, 11)[:, None]
+    for a, b in zip(again.predict(q, return_std=True), first.predict(q, return_std=True)):
+        np.testing.assert_array_equal(a, b)
+    with Campaign.open(directory) as c:  # new estimates: a full search, equal to one made from scratch
+        c.append_file(tmp_path / "b.npz")
+        model = c.parameter_model()
+        assert searches[0] == 2 and c._kept_fit["data"] != record["data"]
+        scratch = _full_search(c)
+    np.testing.assert_array_equal(model.log_marginal_likelihood_, scratch.log_marginal_likelihood_)
+    with Campaign.open(directory) as c:  # a withdrawal: the statistics changed, a search
+        c.unappend_file(tmp_path / "b.npz")
+        back = c.parameter_model()
+        assert searches[0] == 4  # (the third: the search from scratch above)
+    np.testing.assert_array_equal(back.log_marginal_likelihood_, first.log_marginal_likelihood_)
 
 
-def test_a_kept_fit_of_other_inputs_is_not_used(campaign_config, tmp_path, monkeypatch):
+def test_a_kept_fit_of_other_inputs_or_data_is_not_used(campaign_config, tmp_path, monkeypatch):
     monkeypatch.setattr(engine, "FIT_FROM_ROWS_LIMIT", 10)
     rng = np.random.default_rng(13)
     with _campaign(campaign_config, tmp_path) as c:
@@ -308,12 +309,16 @@ def test_a_kept_fit_of_other_inputs_is_not_used(campaign_config, tmp_path, monke
         record = dict(c._kept_fit)
         stats = c.gp_statistics()
         inputs = refit.fit_inputs_digest(c)
-    assert refit.warm_starts(record, inputs, stats, 0) is not None
-    assert refit.warm_starts(record, "0" * 64, stats, 0) is None  # other configuration or gpff version
-    assert refit.warm_starts(record, inputs, stats, 1) is None  # an estimate withdrawn since
-    assert refit.warm_starts({**record, "format": 0}, inputs, stats, 0) is None
-    assert refit.warm_starts({**record, "optima": "junk"}, inputs, stats, 0) is None  # a damaged cache
-    assert refit.warm_starts(None, inputs, stats, 0) is None
+    assert refit.kept_optima(record, inputs, stats) is not None
+    assert refit.kept_optima(record, "0" * 64, stats) is None  # other configuration or gpff version
+    nudged = stats.sums.copy()
+    nudged[0, 0] = np.nextafter(nudged[0, 0], np.inf)  # one bit of one Σθ
+    other = type(stats)(**{**stats.__dict__, "sums": nudged})
+    assert refit.kept_optima(record, inputs, other) is None  # other data
+    assert refit.kept_optima({**record, "format": 0}, inputs, stats) is None
+    assert refit.kept_optima({**record, "optima": "junk"}, inputs, stats) is None  # a damaged cache
+    assert refit.kept_optima({**record, "optima": [[[1.0, "x"]]] * 2}, inputs, stats) is None
+    assert refit.kept_optima(None, inputs, stats) is None
 
 
 def test_append_and_unappend_keep_the_status_so_that_status_is_answered_from_the_store(campaign_config, tmp_path, gpff):

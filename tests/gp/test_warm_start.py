@@ -1,4 +1,5 @@
-"""A hyperparameter search warm-started from a previous fit's optima finds the optimum a full search finds.
+"""Warm starts of the hyperparameter search: on a small case they find the optimum a full search finds;
+without a search, from a fit's own optima on the same data, they give that fit bit for bit.
 
 Oracles: a full (cold) search on the same data with the same seed and restarts, the LML's gradient at
 the result (a maximum: zero where no bound is active), and a dense grid of the LML around the result.
@@ -100,3 +101,18 @@ def test_warm_starts_of_the_wrong_shape_are_refused():
         _model().fit(x, y, warm_start=[np.zeros((2, 2)), np.zeros((2, 3))])
     with pytest.raises(ValueError, match="warm_start must be finite"):
         _model().fit(x, y, warm_start=[np.full((1, 3), np.nan), np.zeros((1, 3))])
+
+
+def test_no_search_from_a_fits_own_optima_is_that_fit_bit_for_bit(evaluations):
+    x, y = _data(5, 120, np.linspace(-0.25, 0.25, 8))
+    cold = _model().fit(x, y)
+    evaluations[0] = 0
+    kept = [np.array(o.tolist()) for o in cold.optima_]  # through JSON-able lists, as a store keeps them
+    same = _model().fit_statistics(aggregate(x, y), warm_start=kept, refine=False)
+    assert evaluations[0] == 2 * 4  # one evaluation per start, no search
+    for col in range(2):
+        assert same.kernels_[col].theta.tolist() == cold.kernels_[col].theta.tolist()
+        np.testing.assert_array_equal(same.optima_[col], cold.optima_[col])
+    assert same.noise_variance_.tolist() == cold.noise_variance_.tolist()
+    assert same.prior_mean_.tolist() == cold.prior_mean_.tolist()
+    assert same.log_marginal_likelihood_.tolist() == cold.log_marginal_likelihood_.tolist()

@@ -6,7 +6,7 @@ Machines and ILC models are found by their ``kind`` in :mod:`gpff.machines.regis
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,10 +27,12 @@ from gpff.campaign.config import (
 from gpff.campaign.kernel_spec import build_kernel
 from gpff.campaign.schema_sections import grid_axis
 from gpff.gp import ParameterModel
-from gpff.loop import ClosedLoop
 from gpff.machines.base import Machine
 from gpff.machines.registry import MachineContext, beam_from_fields, machine_kind, model_kind
 from gpff.trajectory import Profile, fifth_order, fourth_order
+
+if TYPE_CHECKING:  # pragma: no cover
+    from gpff.loop import ClosedLoop  # imported when first needed: python-control (and matplotlib) with it
 
 __all__ = [
     "build_basis",

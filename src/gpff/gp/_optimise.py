@@ -26,6 +26,7 @@ def optimise_hyperparameters(
     rng: np.random.Generator,
     n_restarts: int,
     warm_start: NDArray[np.float64] | None = None,
+    refine: bool = True,
 ) -> tuple[Kernel, float, NDArray[np.float64]]:
     """Maximise the exact LML over x = [kernel.theta, log σ²] (log space) with seeded restarts.
 
@@ -34,7 +35,8 @@ def optimise_hyperparameters(
     (n_starts, n_x), clipped into the bounds, instead (no point is drawn), e.g. the optima of a
     previous fit's starts on data that changed little: each start then continues its own basin
     of attraction and converges in a few iterations. Either way the result is the best optimum
-    found, judged on the LML of ``data``.
+    found, judged on the LML of ``data``. ``refine=False`` (warm only) runs no search: the best of
+    the warm starts, as they are (e.g. a search's own optima on the same data: its result, bit for bit).
 
     Returns
     -------
@@ -89,6 +91,14 @@ def optimise_hyperparameters(
     # The matrices are tiny (n_u x n_u): threaded BLAS only adds synchronisation.
     # Measured on 2 shared cores: L-BFGS-B's setulb took ~4 ms per call with the
     # default OpenBLAS threads and ~0.05 ms single-threaded (a 7x slower fit).
+    if not refine and warm_start is not None:
+        values = [objective(x)[0] for x in starts]
+        best_i = int(np.argmin(values))
+        if not np.isfinite(values[best_i]):
+            raise RuntimeError("no warm start has a finite likelihood (covariance not positive definite)")
+        out = clone(kernel)
+        out.theta = starts[best_i][:p]
+        return out, (math.exp(starts[best_i][p]) if free_noise else noise), optima
     with threadpool_limits(limits=1, user_api="blas"):
         for i, x_start in enumerate(starts):
             with warnings.catch_warnings():

@@ -188,7 +188,12 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ fit
     def fit(
-        self, positions: ArrayLike, estimates: ArrayLike, *, warm_start: Sequence[ArrayLike] | None = None
+        self,
+        positions: ArrayLike,
+        estimates: ArrayLike,
+        *,
+        warm_start: Sequence[ArrayLike] | None = None,
+        refine: bool = True,
     ) -> ParameterModel:
         """Fit one GP per parameter column.
 
@@ -202,8 +207,13 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
             Per parameter, the points the hyperparameter search starts from instead of the initial
             hyperparameters and the ``n_restarts`` random points: e.g. ``optima_`` of a fit of the same
             configuration on data that changed little since (each start continues its own optimum, in
-            a few iterations). The result is still the best LML optimum the starts converge to; which
-            data change little enough is the caller's rule (e.g. :mod:`gpff.campaign.refit`).
+            a few iterations). The result is still the best LML optimum the starts converge to, but
+            the starts need not find the optimum a full search finds (a basin no start tracks);
+            whether they may is the caller's decision.
+        refine : bool
+            With ``warm_start``: False runs no search and takes the best of the starts as they are,
+            e.g. the ``optima_`` of a fit of the same configuration on the same data, whose result it
+            then is, bit for bit (:mod:`gpff.campaign.refit`).
 
         Returns
         -------
@@ -212,10 +222,10 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
         self._check_config()
         X = _as_positions(positions, "positions")
         Y = _as_estimates(estimates, X.shape[0], "estimates")
-        return self._fit(X, Y, aggregate(X, Y), warm_start)
+        return self._fit(X, Y, aggregate(X, Y), warm_start, refine)
 
     def fit_statistics(
-        self, data: RepeatedMeasurements, *, warm_start: Sequence[ArrayLike] | None = None
+        self, data: RepeatedMeasurements, *, warm_start: Sequence[ArrayLike] | None = None, refine: bool = True
     ) -> ParameterModel:
         """Fit from the sufficient statistics of the estimates instead of the estimates themselves.
 
@@ -232,6 +242,8 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
             ``inverse`` (N,), e.g. ``numpy.repeat(numpy.arange(n_u), counts)``.
         warm_start : sequence of array_like, optional
             As in :meth:`fit`.
+        refine : bool
+            As in :meth:`fit`.
 
         Returns
         -------
@@ -247,10 +259,15 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
         if ss.shape != (means.shape[1],) or not np.all(np.isfinite(ss)) or np.any(ss < 0):
             raise ValueError(f"data.sum_squares must be {means.shape[1]} finite values >= 0, got {ss.tolist()}")
         inverse = np.asarray(data.inverse, dtype=np.int64)
-        return self._fit(X[inverse], means[inverse], data, warm_start)
+        return self._fit(X[inverse], means[inverse], data, warm_start, refine)
 
     def _fit(
-        self, X: NDArray, Y: NDArray, data: RepeatedMeasurements, warm_start: Sequence[ArrayLike] | None = None
+        self,
+        X: NDArray,
+        Y: NDArray,
+        data: RepeatedMeasurements,
+        warm_start: Sequence[ArrayLike] | None = None,
+        refine: bool = True,
     ) -> ParameterModel:
         """Fit on raw data (N rows) summarised by ``data``."""
         specs = parameter_specs(self.kernel, self.mean, self.noise_variance, self.noise_variance_bounds, Y.shape[1])
@@ -271,7 +288,9 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
                 raise ValueError("optimizer=None keeps hyperparameters fixed, so pass noise_variance")
         rng = np.random.default_rng(self.random_state)
         fitted = [
-            self._fit_parameter(sp, X, data, col, rng, None if warm_start is None else np.asarray(warm_start[col]))
+            self._fit_parameter(
+                sp, X, data, col, rng, None if warm_start is None else np.asarray(warm_start[col]), refine
+            )
             for col, sp in enumerate(specs)
         ]
         kernels = [k for k, _, _, _ in fitted]
@@ -291,6 +310,7 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
         col: int,
         rng: np.random.Generator,
         warm_start: NDArray | None = None,
+        refine: bool = True,
     ) -> tuple[Kernel, float, float, NDArray[np.float64]]:
         """Hyperparameters of one GP: (kernel, noise variance, prior mean used, optima of the search's starts)."""
         kernel: Kernel
@@ -317,7 +337,7 @@ class ParameterModel(PosteriorMixin, BaseEstimator):
             if noise_lohi is not None:
                 start = float(np.clip(start, *noise_lohi))
             kernel, noise, optima = optimise_hyperparameters(
-                kernel, float(start), noise_lohi, data, col, spec.fixed_mean, rng, self.n_restarts, warm_start
+                kernel, float(start), noise_lohi, data, col, spec.fixed_mean, rng, self.n_restarts, warm_start, refine
             )
             _warn_if_at_bound(noise, noise_lohi, col)
         f = _factor(kernel(data.positions), data.counts.astype(float), data.means[:, col], noise, spec.fixed_mean)
