@@ -13,8 +13,8 @@ Timed (wall time, one run each; the import floors best of 3), as a user meets th
 - append of a further file of 10⁴ rows (``Campaign.append_file``: read, repeated-row check, insert,
   statistics), in process;
 - refit of the GPs after it (``Campaign.parameter_model`` of a freshly opened campaign: statistics
-  read, search warm-started from the kept fit, see gpff.campaign.refit), compared with a full search
-  on the same data (LML and predictions);
+  read, the full hyperparameter search), compared with a fit from scratch; and a refit on unchanged
+  statistics (the fit kept in the store, see gpff.campaign.refit);
 - status computed (in process, and as ``gpff campaign status DIR`` in a new process);
 - ``gpff campaign append DIR FILE`` as a new process (it refits and keeps the status), then
   ``gpff campaign status DIR`` (new process, and in process) right after it;
@@ -27,6 +27,7 @@ Run: ``PYTHONPATH=src .venv/bin/python benchmarks/bench_continuous.py``
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import tempfile
@@ -90,6 +91,7 @@ def line(label: str, t: float, target: float | None = None) -> None:
 
 def main() -> None:
     warnings.simplefilter("ignore")  # the fit's warnings (noise variance at a bound) are no timing
+    print(f"load average at the start (1, 5, 15 min): {os.getloadavg()} on {os.cpu_count()} CPUs")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         directory = folder / "campaign"
@@ -136,31 +138,32 @@ def main() -> None:
         line(f"append a file of {n} rows (Campaign.append_file), in process", t_append, 2.0)
         with Campaign.open(directory) as c:
             _ = c.config
-            t_refit, model = timed(c.parameter_model)
-            warm = bool(c._kept_fit and c._kept_fit["warm"])
+            t_refit, model = timed(c.parameter_model)  # the statistics changed: a full search
             stats = c.gp_statistics()
             assert stats is not None  # past FIT_FROM_ROWS_LIMIT
             cfg = c.config
-            cold = factory.build_parameter_model(cfg.gp, cfg.domain, cfg.seed, optimize=True)
-            cold = cold.fit_statistics(repeated_measurements(stats))
-            q = c.candidates
-        line(f"refit after the append ({'warm-started' if warm else 'full search'}), in process", t_refit, 1.0)
-        mean_w, std_w = model.predict(q, return_std=True)
-        mean_c, std_c = cold.predict(q, return_std=True)
-        print(
-            f"    warm vs full search on the same data: LML {model.log_marginal_likelihood_} vs "
-            f"{cold.log_marginal_likelihood_} (difference {model.log_marginal_likelihood_ - cold.log_marginal_likelihood_}"
-            f" nats); max relative difference over the candidates: mean "
-            f"{np.max(np.abs(mean_w - mean_c) / np.abs(mean_c).max(axis=0)):.1e}, std "
-            f"{np.max(np.abs(std_w - std_c) / std_c):.1e}"
-        )
+            scratch = factory.build_parameter_model(cfg.gp, cfg.domain, cfg.seed, optimize=True)
+            scratch = scratch.fit_statistics(repeated_measurements(stats))
+            same = model.log_marginal_likelihood_.tolist() == scratch.log_marginal_likelihood_.tolist()
+        line("refit after the append (statistics changed: full search), in process", t_refit, 1.0)
+        print(f"    the same as a fit from scratch on the same statistics, bit for bit: {same}")
+        with Campaign.open(directory) as c:
+            _ = c.config
+            t_reuse, _ = timed(c.parameter_model)
+        line("refit, statistics unchanged (the kept fit, no search), in process", t_reuse, 1.0)
         with Campaign.open(directory) as c:
             t_status_in, status = timed(lambda: compute_status(c))
-        line("status computed (fresh open: statistics, refit, decision), in process", t_status_in, 1.0)
+        line("status computed (fresh open; the kept fit, decision, posterior), in process", t_status_in, 1.0)
         t_cli_computed = process("campaign", "status", directory)
-        line("gpff campaign status DIR, computed (new process, keeps it)", t_cli_computed, 1.0)
+        line("gpff campaign status DIR, computed (new process; the kept fit; keeps it)", t_cli_computed, 1.0)
         t_cli_kept = process("campaign", "status", directory)
         line("gpff campaign status DIR, kept (new process)", t_cli_kept, 1.0)
+        third = estimates_file(folder / "third.npz", 10_002)
+        with Campaign.open(directory) as c:
+            k = c.append_file(third)
+        with Campaign.open(directory) as c:
+            t_status_first, _ = timed(lambda: compute_status(c))
+        line("status, first after a Campaign.append_file (full search included), in process", t_status_first, 1.0)
 
         second = estimates_file(folder / "second.npz", 10_001)
         t_cli_append = process("campaign", "append", directory, second)
@@ -179,9 +182,10 @@ def main() -> None:
             t_unappend, m = timed(lambda: c.unappend_file(second))
         line(f"unappend a file of {m} rows (Campaign.unappend_file), in process", t_unappend, 2.0)
         size = store_size(directory)
-        total = n0 + n + m
+        total = n0 + n + k + m
         print(f"store on disk at the end: {size / 2**20:.1f} MiB, {total} estimates ({m} withdrawn)")
         print(f"status: {len(status['hyperparameters']['parameters'])} GP(s), next position {status['next_position']}")
+        print(f"load average at the end (1, 5, 15 min): {os.getloadavg()}")
 
 
 if __name__ == "__main__":
