@@ -127,6 +127,8 @@ def main() -> None:
         line("import gpff.gp (scikit-learn, scipy: a status that refits)", floor("import gpff.gp"))
 
         print(f"steps at {n0} estimates                                             time [s]  target")
+        import gpff.campaign.refit  # noqa: F401  (imported by the first refit: no part of its time)
+
         with Campaign.open(directory) as c:
             _ = c.config  # the configuration parsed (status lines include it): no part of a refit
             t_full, _ = timed(c.parameter_model)

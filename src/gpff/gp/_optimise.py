@@ -92,7 +92,8 @@ def optimise_hyperparameters(
     # Measured on 2 shared cores: L-BFGS-B's setulb took ~4 ms per call with the
     # default OpenBLAS threads and ~0.05 ms single-threaded (a 7x slower fit).
     if not refine and warm_start is not None:
-        values = [objective(x)[0] for x in starts]
+        with threadpool_limits(limits=1, user_api="blas"):  # as the search evaluates them (see below)
+            values = [objective(x)[0] for x in starts]
         best_i = int(np.argmin(values))
         if not np.isfinite(values[best_i]):
             raise RuntimeError("no warm start has a finite likelihood (covariance not positive definite)")
