@@ -309,8 +309,8 @@ class Campaign(_Trials):
         """GPs on the current data (hyperparameters fixed until enough positions).
 
         Fitted on the estimates, or, past :data:`FIT_FROM_ROWS_LIMIT` of them, on the store's
-        per-position statistics (:meth:`gp_statistics`: the same likelihood, to rounding), the
-        hyperparameter search then warm-started from the last fit (:mod:`gpff.campaign.refit`).
+        per-position statistics (:meth:`gp_statistics`: the same likelihood, to rounding); such a fit
+        is kept in the store and taken again while the statistics are the same (:mod:`gpff.campaign.refit`).
         """
         from gpff.campaign import factory
 

@@ -34,8 +34,9 @@ def optimise_hyperparameters(
     points drawn uniformly in the log bounds by ``rng``. Warm: from each row of ``warm_start``
     (n_starts, n_x), clipped into the bounds, instead (no point is drawn), e.g. the optima of a
     previous fit's starts on data that changed little: each start then continues its own basin
-    of attraction and converges in a few iterations. Either way the result is the best optimum
-    found, judged on the LML of ``data``. ``refine=False`` (warm only) runs no search: the best of
+    of attraction and converges in a few iterations (a basin that no start tracks is not found,
+    which a cold search might). Either way the result is the best optimum found, judged on the
+    LML of ``data``. ``refine=False`` (warm only) runs no search: the best of
     the warm starts, as they are (e.g. a search's own optima on the same data: its result, bit for bit).
 
     Returns
