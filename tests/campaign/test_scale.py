@@ -18,9 +18,11 @@ from sklearn.gaussian_process.kernels import RBF, WhiteKernel
 from sklearn.gaussian_process.kernels import ConstantKernel as C
 
 import gpff.campaign.engine as engine
+from gpff import __version__
+from gpff.campaign import factory, refit
 from gpff.campaign.check import check_campaign
 from gpff.campaign.engine import Campaign, CampaignError, repeated_measurements
-from gpff.campaign.status import compute_status
+from gpff.campaign.status import STATUS_FORMAT, compute_status
 from gpff.campaign.store import STORE_NAME, Store
 from gpff.campaign.store_stats import row_key
 from gpff.gp import ParameterModel, aggregate, log_marginal_likelihood
@@ -238,3 +240,124 @@ def test_check_reports_damaged_statistics_and_row_keys(campaign_config, tmp_path
     assert any("id 5: row_key" in p for p in problems), problems
     assert any("count" in p and "differ" in p for p in problems), problems
     assert any("missing; the estimates hold" in p for p in problems), problems
+
+
+def _kept_fit(directory) -> dict:
+    with Store.open(directory, readonly=True) as store:
+        return store.derived_latest(refit.KEPT_NAME, refit._tag())
+
+
+def _full_search(c: Campaign):
+    cfg = c.config
+    model = factory.build_parameter_model(cfg.gp, cfg.domain, cfg.seed, optimize=True)
+    return model.fit_statistics(repeated_measurements(c.gp_statistics()))
+
+
+def test_a_refit_of_the_same_statistics_takes_the_kept_fit_bit_for_bit_and_new_data_search_again(
+    campaign_config, tmp_path, monkeypatch
+):
+    monkeypatch.setattr(engine, "FIT_FROM_ROWS_LIMIT", 10)
+    rng = np.random.default_rng(12)
+    sites = list(np.linspace(-0.25, 0.25, 9))
+    directory = tmp_path / "c"
+    for name, n in (("a", 200), ("b", 10)):
+        _write(tmp_path / f"{name}.npz", *_rows(rng, sites, n))
+    searches = [0]
+    search = ParameterModel.fit_statistics
+
+    def counted(self, data, *, warm_start=None, refine=True):
+        searches[0] += warm_start is None or refine
+        return search(self, data, warm_start=warm_start, refine=refine)
+
+    monkeypatch.setattr(ParameterModel, "fit_statistics", counted)
+    with _campaign(campaign_config, tmp_path) as c:
+        c.append_file(tmp_path / "a.npz")
+        first = c.parameter_model()
+        record = c._kept_fit
+        assert record is not None and searches[0] == 1
+    assert _kept_fit(directory) == record  # kept in the store, for the next process
+    with Campaign.open(directory) as c:  # the same statistics in a new process: the kept fit, no search
+        again = c.parameter_model()
+        assert searches[0] == 1
+        assert c.parameter_model() is again  # nothing changed: no refit at all
+    assert [k.theta.tolist() for k in again.kernels_] == [k.theta.tolist() for k in first.kernels_]
+    assert again.noise_variance_.tolist() == first.noise_variance_.tolist()
+    assert again.log_marginal_likelihood_.tolist() == first.log_marginal_likelihood_.tolist()
+    q = np.linspace(-0.25, 0.25, 11)[:, None]
+    for a, b in zip(again.predict(q, return_std=True), first.predict(q, return_std=True)):
+        np.testing.assert_array_equal(a, b)
+    with Campaign.open(directory) as c:  # new estimates: a full search, equal to one made from scratch
+        c.append_file(tmp_path / "b.npz")
+        model = c.parameter_model()
+        assert searches[0] == 2 and c._kept_fit["data"] != record["data"]
+        scratch = _full_search(c)
+    np.testing.assert_array_equal(model.log_marginal_likelihood_, scratch.log_marginal_likelihood_)
+    with Campaign.open(directory) as c:  # a withdrawal: the statistics changed, a search
+        c.unappend_file(tmp_path / "b.npz")
+        back = c.parameter_model()
+        assert searches[0] == 4  # (the third: the search from scratch above)
+    np.testing.assert_array_equal(back.log_marginal_likelihood_, first.log_marginal_likelihood_)
+
+
+def test_a_kept_fit_of_other_inputs_or_data_is_not_used(campaign_config, tmp_path, monkeypatch):
+    monkeypatch.setattr(engine, "FIT_FROM_ROWS_LIMIT", 10)
+    rng = np.random.default_rng(13)
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "a.npz", *_rows(rng, list(np.linspace(-0.25, 0.25, 7)), 100))
+        c.append_file(tmp_path / "a.npz")
+        c.parameter_model()
+        record = dict(c._kept_fit)
+        stats = c.gp_statistics()
+        inputs = refit.fit_inputs_digest(c)
+    assert refit.kept_optima(record, inputs, stats) is not None
+    assert refit.kept_optima(record, "0" * 64, stats) is None  # other configuration or gpff version
+    nudged = stats.sums.copy()
+    nudged[0, 0] = np.nextafter(nudged[0, 0], np.inf)  # one bit of one Σθ
+    other = type(stats)(**{**stats.__dict__, "sums": nudged})
+    assert refit.kept_optima(record, inputs, other) is None  # other data
+    assert refit.kept_optima({**record, "format": 0}, inputs, stats) is None
+    assert refit.kept_optima({**record, "optima": "junk"}, inputs, stats) is None  # a damaged cache
+    assert refit.kept_optima({**record, "optima": [[[1.0, "x"]]] * 2}, inputs, stats) is None
+    assert refit.kept_optima(None, inputs, stats) is None
+
+
+def test_append_and_unappend_keep_the_status_so_that_status_is_answered_from_the_store(campaign_config, tmp_path, gpff):
+    directory = tmp_path / "c"
+    assert gpff("campaign", "init", directory, "--config", campaign_config())[0] == 0
+    _write(tmp_path / "a.npz", *_rows(np.random.default_rng(14), [-0.2, -0.1, 0.0, 0.1, 0.2], 30))
+    tag = f"status-{STATUS_FORMAT}/gpff-{__version__}"
+    for command in (("append", directory, tmp_path / "a.npz"), ("unappend", directory, "--file", tmp_path / "a.npz")):
+        rc, out, err = gpff("campaign", *command)
+        assert rc == 0 and err == "", err
+        with Store.open(directory, readonly=True) as store:
+            kept = store.derived("status", tag)
+        assert kept is not None
+        with Campaign.open(directory, readonly=True) as c:
+            assert kept == compute_status(c)
+
+
+def test_status_and_report_past_the_limit_decode_no_estimate(campaign_config, tmp_path, monkeypatch):
+    rng = np.random.default_rng(15)
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "a.npz", *_rows(rng, [-0.2, -0.1, 0.0, 0.1, 0.2], 40))
+        c.append_file(tmp_path / "a.npz")
+        c.unappend_file(tmp_path / "a.npz", rows=(1, 3))
+        x, y = c.training_data()
+    monkeypatch.setattr(engine, "FIT_FROM_ROWS_LIMIT", 10)
+
+    def refused(self):
+        raise AssertionError("an estimate was decoded")
+
+    monkeypatch.setattr(Store, "estimates", refused)
+    from gpff.campaign.snapshot import campaign_snapshot
+
+    with Campaign.open(tmp_path / "c", readonly=True) as c:
+        status = compute_status(c)
+        snap = campaign_snapshot(c)
+    assert status["hyperparameters"]["optimized"]
+    two_pass = aggregate(x, y)
+    assert snap.train_means
+    np.testing.assert_array_equal(snap.train_x, two_pass.positions)
+    np.testing.assert_array_equal(snap.train_y, two_pass.means)
+    rows = dict(snap.summary)
+    assert any(v == "37 (37 from normal operation)" for v in rows.values()), rows
