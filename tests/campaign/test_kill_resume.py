@@ -145,7 +145,7 @@ def _kill_repeatedly(new_campaign, startup: float, work: float) -> tuple[list[Pa
             at_kill.append(done)
             stretch = 1.0 if done > before else min(2.0 * stretch, 64.0)
         else:
-            done = None
+            done, stretch = None, 1.0
     if done is not None and done < N_TRIALS:
         _finish(_run(campaigns[-1]))
     return campaigns, at_kill
