@@ -86,3 +86,33 @@ def test_a_command_prints_the_gp_convergence_warning_as_one_line(tmp_path, capsy
     assert lines and all(line.startswith("gpff: warning: ") for line in lines), err
     assert any("GP hyperparameter fit did not converge" in line and "gp.n_restarts" in line for line in lines), err
     assert "ConvergenceWarning" not in err and ".py:" not in err and len(lines) == len(set(lines))
+
+
+def test_a_kept_status_warns_as_the_computed_one_did(tmp_path):
+    """append keeps the status (its fit warned, silently); status answers from the store and prints the
+    warning, each time, in a new process that does not import scikit-learn for it."""
+    import subprocess
+    import sys
+
+    config = tmp_path / "c.toml"
+    config.write_text(TEMPLATE.read_text(encoding="utf-8") + '\n[machine]\nkind = "beam"\nnoise_std = 1e-9\n')
+    directory = tmp_path / "c"
+    assert main(["campaign", "init", str(directory), "--config", str(config)]) == 0
+    estimates = tmp_path / "e.csv"
+    estimates.write_text("0.0,0.15,1e-5\n0.1,0.15,1e-5\n", encoding="utf-8")
+
+    def gpff(*args: str) -> tuple[str, bool]:
+        code = (
+            "import sys; from gpff.cli import main; rc = main(sys.argv[1:]); "
+            "print('sklearn' in sys.modules, file=sys.stderr); raise SystemExit(rc)"
+        )
+        run = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, check=True)
+        *lines, imported = run.stderr.strip().splitlines()
+        return "\n".join(lines), imported == "True"
+
+    appended, _ = gpff("campaign", "append", str(directory), str(estimates))
+    assert appended == ""  # the refit's warnings are the status's to report
+    first, first_imports = gpff("campaign", "status", str(directory))
+    second, second_imports = gpff("campaign", "status", str(directory))
+    assert "GP hyperparameter fit did not converge" in first and first == second
+    assert not first_imports and not second_imports  # answered from the store: no fit, no scikit-learn

@@ -333,7 +333,7 @@ def test_append_and_unappend_keep_the_status_so_that_status_is_answered_from_the
             kept = store.derived("status", tag)
         assert kept is not None
         with Campaign.open(directory, readonly=True) as c:
-            assert kept == compute_status(c)
+            assert kept["status"] == compute_status(c)
 
 
 def test_status_and_report_past_the_limit_decode_no_estimate(campaign_config, tmp_path, monkeypatch):

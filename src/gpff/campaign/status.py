@@ -23,6 +23,9 @@ data span.
 
 from __future__ import annotations
 
+import builtins
+import sys
+import warnings
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -44,7 +47,7 @@ __all__ = [
 ]
 
 #: Version of the status a store keeps; a kept status of another version (or gpff version) is recomputed.
-STATUS_FORMAT = 2
+STATUS_FORMAT = 3
 
 
 def campaign_status(campaign: Campaign, *, keep: bool = True) -> dict[str, Any]:
@@ -57,12 +60,36 @@ def campaign_status(campaign: Campaign, *, keep: bool = True) -> dict[str, Any]:
     if keep:
         kept = campaign.store.derived("status", tag)
         if kept is not None:
-            return dict(kept)
+            _warn_again(kept["warnings"])
+            return dict(kept["status"])
     state = campaign.store.state()
-    status = compute_status(campaign)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")  # every warning is kept; the caller's filters apply when they are issued
+        status = compute_status(campaign)
+    notes = [{"category": w.category.__name__, "message": str(w.message)} for w in caught]
     if keep:
-        campaign.store.keep_derived("status", tag, state, status)
+        campaign.store.keep_derived("status", tag, state, {"status": status, "warnings": notes})
+    _warn_again(notes)
     return status
+
+
+def _warn_again(notes: Sequence[dict[str, str]]) -> None:
+    """Issue the warnings a status computation gave (kept with it), so that a kept status warns as a computed one.
+
+    The category is looked up by name — Python's warnings, gpff's campaign warning, scikit-learn's when it
+    is loaded — and otherwise is a UserWarning of that name (the command line tells warnings by name);
+    scikit-learn is not imported for it, as a kept status needs no fit.
+    """
+    for note in notes:
+        name = str(note["category"])
+        known = [getattr(builtins, name, None), getattr(sys.modules.get("sklearn.exceptions"), name, None)]
+        if name == "CampaignWarning":
+            from gpff.campaign.trials import CampaignWarning
+
+            known.insert(0, CampaignWarning)
+        found = next((c for c in known if isinstance(c, type) and issubclass(c, Warning)), None)
+        category = found if found is not None else type(name, (UserWarning,), {})
+        warnings.warn(str(note["message"]), category, stacklevel=2)
 
 
 def compute_status(campaign: Campaign) -> dict[str, Any]:
