@@ -92,15 +92,33 @@ def symmetric_kernel(name: str, signal_variance: float = 1.0, length_scale: floa
 
 
 def noise_variance(name: str, values: Array, candidates: Array, ilc_variance: float) -> tuple[float, float]:
+    """(σ², floor) for the symmetric kernel ``name``: :func:`floored_noise_variance`."""
+    return floored_noise_variance(lambda sf, ls: symmetric_kernel(name, sf, ls), values, candidates, ilc_variance)
+
+
+def floored_noise_variance(
+    kernel_of: Callable[[float, float], Kernel], values: Array, candidates: Array, ilc_variance: float
+) -> tuple[float, float]:
     """(σ², floor): the ILC noise variance raised to the conditioning floor.
 
     The floor is the designs' :func:`~gpff.design.minimum_noise_variance` of the prior variance on the candidates
     for the largest admissible signal variance (AutoBounds: 1e2 × data scale), so
     it holds for every σ_f the fit may return.
+
+    Parameters
+    ----------
+    kernel_of
+        ``(σ_f, ℓ) → kernel`` of the snap parameter's prior.
+    values : ndarray, shape (n,)
+        The snap-parameter data, kg s².
+    candidates : ndarray, shape (n̄,)
+        Design candidates, m.
+    ilc_variance
+        Variance of the ILC estimate from the measurement noise, (kg s²)².
     """
     scale = float(np.mean(np.square(values))) or 1.0
     top = AutoBounds().signal_variance[1] * scale
-    prior = symmetric_kernel(name, top, 0.1).diag(np.asarray(candidates, dtype=float).reshape(-1, 1))
+    prior = kernel_of(top, 0.1).diag(np.asarray(candidates, dtype=float).reshape(-1, 1))
     floor = minimum_noise_variance(prior)
     return max(float(ilc_variance), floor), floor
 
@@ -113,20 +131,36 @@ def fit_snap_gp(
     noise: float,
     fixed_from: ParameterModel | None = None,
 ) -> ParameterModel:
+    """GP of the snap parameter with the symmetric kernel ``name``: :func:`fit_snap_model` (CS1's optimiser seed)."""
+    kernel_of = lambda sf, ls: symmetric_kernel(name, sf, ls)  # noqa: E731
+    return fit_snap_model(config, kernel_of, positions, values, noise, config.gp_random_state, fixed_from)
+
+
+def fit_snap_model(
+    config: CS1Config,
+    kernel_of: Callable[[float, float], Kernel],
+    positions: Array,
+    values: Array,
+    noise: float,
+    random_state: int,
+    fixed_from: ParameterModel | None = None,
+) -> ParameterModel:
     """GP of the snap parameter: fitted by marginal likelihood, or with ``fixed_from``'s hyperparameters.
 
     Parameters
     ----------
     config
-        Supplies the domain, the initial length scale and the optimiser seeds.
-    name
-        Kernel name.
+        Supplies the domain, the initial length scale and the number of restarts.
+    kernel_of
+        ``(σ_f, ℓ) → kernel`` of the prior (its hyperparameters free).
     positions : ndarray, shape (n,)
         Training positions, m.
     values : ndarray, shape (n,)
         Snap-parameter estimates, kg s².
     noise
         Fixed noise variance σ², (kg s²)².
+    random_state
+        Seed of the optimiser's random restarts.
     fixed_from
         A fitted model whose kernel is kept (no optimisation).
     """
@@ -136,14 +170,14 @@ def fit_snap_gp(
         return model.fit(x, values)
     scale = float(np.mean(np.square(values))) or 1.0
     model = ParameterModel(
-        symmetric_kernel(name, scale, config.length_scale_init),
+        kernel_of(scale, config.length_scale_init),
         mean="zero",
         noise_variance=noise,
         noise_variance_bounds="fixed",
         auto_bounds=AutoBounds(),
         domain=[list(config.beam.domain)],
         n_restarts=config.gp_restarts,
-        random_state=config.gp_random_state,
+        random_state=int(random_state),
     )
     return model.fit(x, values)
 

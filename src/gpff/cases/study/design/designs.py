@@ -20,15 +20,15 @@ from sklearn.gaussian_process.kernels import Kernel
 from gpff.campaign.kernel_spec import build_kernel
 from gpff.cases.cs1.campaigns import kernel_spec
 from gpff.cases.cs1.config import CS1Config
+from gpff.cases.cs1.interpolation import fit_snap_model, floored_noise_variance
 from gpff.cases.study.design.choices import DESIGNS, KERNEL_KINDS
 from gpff.design import (
     a_priori_design,
     floored_measurement_cov,
     max_variance_design,
-    minimum_noise_variance,
     nearest_candidates,
 )
-from gpff.gp import AutoBounds, ParameterModel
+from gpff.gp import ParameterModel
 
 __all__ = ["design_positions", "fit_snap_gp", "hyperparameters", "snap_kernel", "stated_noise_variance"]
 
@@ -72,11 +72,7 @@ def stated_noise_variance(kind: str, values: Array, candidates: Array, ilc_varia
     ilc_variance
         Variance of the ILC estimate of k_fs from the measurement noise, (kg s²)².
     """
-    scale = float(np.mean(np.square(values))) or 1.0
-    top = AutoBounds().signal_variance[1] * scale
-    prior = snap_kernel(kind, top, 0.1).diag(np.asarray(candidates, dtype=float).reshape(-1, 1))
-    floor = minimum_noise_variance(prior)
-    return max(float(ilc_variance), floor), floor
+    return floored_noise_variance(lambda sf, ls: snap_kernel(kind, sf, ls), values, candidates, ilc_variance)
 
 
 def fit_snap_gp(
@@ -107,22 +103,10 @@ def fit_snap_gp(
     fixed_from
         A fitted model whose kernel is kept (no optimisation).
     """
-    x = np.asarray(positions, dtype=float).reshape(-1, 1)
-    y = np.asarray(values, dtype=float)
-    if fixed_from is not None:
-        return ParameterModel(fixed_from.kernels_[0], mean="zero", noise_variance=noise, optimizer=None).fit(x, y)
-    scale = float(np.mean(np.square(y))) or 1.0
-    model = ParameterModel(
-        snap_kernel(kind, scale, config.length_scale_init),
-        mean="zero",
-        noise_variance=noise,
-        noise_variance_bounds="fixed",
-        auto_bounds=AutoBounds(),
-        domain=[list(config.beam.domain)],
-        n_restarts=config.gp_restarts,
-        random_state=int(random_state),
+    kernel_of = lambda sf, ls: snap_kernel(kind, sf, ls)  # noqa: E731
+    return fit_snap_model(
+        config, kernel_of, positions, np.asarray(values, dtype=float), noise, random_state, fixed_from
     )
-    return model.fit(x, y)
 
 
 def hyperparameters(model: ParameterModel) -> tuple[float, float]:
