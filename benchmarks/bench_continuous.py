@@ -20,7 +20,7 @@ Timed (wall time, one run each; the import floors best of 3), as a user meets th
   ``gpff campaign status DIR`` (new process, and in process) right after it;
 - unappend of a file of 10⁴ rows (``Campaign.unappend_file``), in process.
 
-Targets: append ≤ 2 s, refit ≤ 1 s, status ≤ 1 s (the issue's); unappend ≤ 2 s (as append).
+Targets: append ≤ 2 s, refit ≤ 1 s, status ≤ 1 s (the stated targets of continuous learning, docs/operating.md); unappend ≤ 2 s (as append).
 
 Run: ``PYTHONPATH=src .venv/bin/python benchmarks/bench_continuous.py``
 """

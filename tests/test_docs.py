@@ -98,7 +98,7 @@ def test_scanned_files_exist() -> None:
 
 def test_no_citation_outside_the_repository() -> None:
     found = []
-    for path in _files("src", "docs", "examples", "README.md"):
+    for path in _files("src", "docs", "examples", "README.md", "benchmarks", "clients", "scripts", ".ci"):
         text = _read(path)
         for pattern, what in FORBIDDEN:
             for m in pattern.finditer(text):
