@@ -116,3 +116,29 @@ def test_a_kept_status_warns_as_the_computed_one_did(tmp_path):
     second, second_imports = gpff("campaign", "status", str(directory))
     assert "GP hyperparameter fit did not converge" in first and first == second
     assert not first_imports and not second_imports  # answered from the store: no fit, no scikit-learn
+
+
+def test_a_status_after_a_fit_in_the_same_process_keeps_the_fits_warnings(tmp_path, capsys):
+    """The GPs fitted first (and cached) in a process: the status computed next still keeps their warning."""
+    import warnings
+
+    from gpff.campaign.engine import Campaign
+
+    config = tmp_path / "c.toml"
+    config.write_text(TEMPLATE.read_text(encoding="utf-8") + '\n[machine]\nkind = "beam"\nnoise_std = 1e-9\n')
+    directory = tmp_path / "c"
+    assert main(["campaign", "init", str(directory), "--config", str(config)]) == 0
+    estimates = tmp_path / "e.csv"
+    estimates.write_text("0.0,0.15,1e-5\n0.1,0.15,1e-5\n", encoding="utf-8")
+    with Campaign.open(directory) as c:
+        c.append_file(estimates)
+        with warnings.catch_warnings(record=True) as fit:
+            warnings.simplefilter("always")
+            c.parameter_model()
+        with warnings.catch_warnings(record=True) as status:
+            warnings.simplefilter("always")
+            c.status()  # the model is cached: no new fit, yet its warning is the status's too
+    assert fit and [str(w.message) for w in status] == [str(w.message) for w in fit]
+    capsys.readouterr()
+    assert main(["campaign", "status", str(directory)]) == 0  # answered from the store
+    assert "GP hyperparameter fit did not converge" in capsys.readouterr().err

@@ -110,3 +110,16 @@ def test_bad_input_is_refused(cs1):
     short = moving_sensor_loop(setup.config.beam, np.zeros(10), TS)
     with pytest.raises(ValueError, match="output matrices cover 10"):
         error_envelope(short, ff, setup.profile, [0.0])
+
+
+def test_a_feedforward_without_ts_is_checked_against_the_profiles_ts(cs1):
+    """Without ts on the feedforward, the profile's own sampling time is the task's: a loop at another is refused."""
+    setup, ff = cs1
+    loose = PositionDependentFeedforward(ff.model, setup.basis, domain=[[-0.25, 0.25]])  # no ts
+    slow = moving_sensor_loop(setup.config.beam, np.zeros(setup.reference.size), 2e-3)
+    with pytest.raises(ValueError, match="the loop samples at 0.002 s"):
+        error_envelope(slow, loose, setup.profile, [0.0])  # the profile samples at 1 ms
+    with pytest.raises(ValueError, match="sampling time is unknown"):
+        error_envelope(setup.loop(0.0), loose, setup.reference, [0.0])  # a sampled array and no ts anywhere
+    same = error_envelope(setup.loop(0.0), loose, setup.profile, [0.0])
+    np.testing.assert_array_equal(same.mean, error_envelope(setup.loop(0.0), ff, setup.profile, [0.0]).mean)

@@ -210,7 +210,8 @@ def test_signal_and_band_along_the_trajectory(cs1):
     mean, sd = ff.model.predict(P, return_std=True)
     psi = ff.basis.matrix(move, ts=TS)
     np.testing.assert_array_equal(band.position, P)
-    np.testing.assert_allclose(band.theta, mean) and np.testing.assert_allclose(band.theta_std, sd)
+    np.testing.assert_allclose(band.theta, mean)
+    np.testing.assert_allclose(band.theta_std, sd)
     np.testing.assert_allclose(band.mean, along, rtol=1e-12)
     np.testing.assert_allclose(band.std, std, rtol=1e-12)
     np.testing.assert_allclose(band.upper, np.einsum("nl,nl->n", psi, mean + 2 * sd), rtol=1e-12, atol=1e-15)
@@ -237,6 +238,14 @@ def test_joint_draw_along_the_path_is_the_exact_joint_posterior(cs1):
         coarse = ff.covariance_factor(move, [START], at="along", max_positions=knots)
         assert coarse.shape[1] <= 2 * knots
         assert np.max(np.abs(coarse @ coarse.T - exact)) < 3e-4 * scale  # measured 3e-5
+        # the pointwise std is exact also between knots (the interpolated rows are scaled to it)
+        band = ff.bounds(move, [START], at="along")
+        np.testing.assert_allclose(np.sqrt(np.sum(coarse**2, axis=1)), band.std, rtol=1e-10, atol=1e-12 * scale**0.5)
+    # sixteen strokes there and back: knots every 0.2 m × 32 / 24 of arc length, far apart against ℓ = 80 mm;
+    # the interpolated covariance is coarse there, but the pointwise std stays exact
+    strokes = np.concatenate([r, r[::-1]] * 16)
+    F16 = ff.covariance_factor(strokes, [START], at="along", max_positions=24)
+    np.testing.assert_allclose(np.sqrt(np.sum(F16**2, axis=1)), ff.bounds(strokes, [START], at="along").std, rtol=1e-10)
     # frozen: one column per parameter, the pointwise std of the band
     Ff = ff.covariance_factor(r, [START], at="middle")
     np.testing.assert_allclose(np.sqrt(np.sum(Ff**2, axis=1)), ff.bounds(r, [START], at="middle").std, rtol=1e-12)

@@ -144,7 +144,16 @@ def test_a_worker_killed_mid_sweep_is_retried_and_the_result_is_unchanged(cluste
 
 @pytest.mark.parametrize(
     "address",
-    ["127.0.0.1:8786", "http://127.0.0.1:8786", "tcp://127.0.0.1", "tcp://:8786", "tcp://127.0.0.1:99999", "", 8786],
+    [
+        "127.0.0.1:8786",
+        "http://127.0.0.1:8786",
+        "tcp://127.0.0.1",
+        "tcp://:8786",
+        "tcp://127.0.0.1:99999",
+        "tcp://127.0.0.1:0",
+        "",
+        8786,
+    ],
 )
 def test_a_malformed_address_is_refused_naming_the_option(address: object) -> None:
     with pytest.raises(ValueError, match="--scheduler"):

@@ -135,8 +135,8 @@ def error_envelope(
             f"or gpff.loop.scheduled.ScheduledOutputLoop; got {type(loop).__name__}"
         )
     r = feedforward.sampled_reference(reference, ts=ts)
-    step = ts if ts is not None else feedforward.ts
-    if step is not None and not np.isclose(float(loop.ts), float(step), rtol=1e-9, atol=0.0):
+    step = _task_ts(reference, ts if ts is not None else feedforward.ts)
+    if not np.isclose(float(loop.ts), float(step), rtol=1e-9, atol=0.0):
         raise ValueError(
             f"the loop samples at {loop.ts} s but the task at {step} s; give a loop model at the task's ts"
         )
@@ -163,3 +163,17 @@ def error_envelope(
         band=band,
         k=kk,
     )
+
+
+def _task_ts(reference: Reference, ts: float | None) -> float:
+    """The task's sampling time, s: ``ts`` if known, else the profile's own (that of the first axis)."""
+    if ts is not None:
+        return float(ts)
+    first = reference[0] if isinstance(reference, (tuple, list)) and reference else reference
+    own = getattr(first, "ts", None)
+    if own is None or not np.isfinite(float(own)) or float(own) <= 0.0:
+        raise ValueError(
+            "the task's sampling time is unknown (a sampled reference and a feedforward without ts): give ts, "
+            "so that it can be checked against the loop model's"
+        )
+    return float(own)

@@ -27,10 +27,12 @@ distinct positions, exactly when there are at most ``max_positions`` of them (de
 A long move visits far more (every sample of a stroke is a new position); then the joint draw
 is made at ``max_positions`` knots along the path -- its corners (where the motion reverses or
 turns by more than 45°) and points equally spaced in arc length -- and the deviation from the
-mean is interpolated linearly in arc length between knots (the mean θ̄(p(t)) is exact at every
-sample). The covariance this implies differs from the exact one by the interpolation error, small
-when the knot spacing is small against the kernels' length scales (in the tests, knots every
-8.7 mm against ℓ = 80 mm: 3e-5 of the largest variance of f); it costs one eigendecomposition
+mean is interpolated linearly in arc length between knots, each sample's deviation scaled to the
+exact posterior std there (the mean θ̄(p(t)) and the pointwise std are exact at every sample). The
+correlations this implies differ from the exact ones by the interpolation error, small when the knot
+spacing is small against the kernels' length scales (in the tests, knots every 8.7 mm against
+ℓ = 80 mm: 3e-5 of the largest variance of f; it grows with the arc length per knot, e.g. on a
+path of many strokes); it costs one eigendecomposition
 of ``max_positions`` × ``max_positions`` per parameter instead of N × N.
 
 **Reference axes and position axes.** A reference is the motion relative to an
@@ -523,7 +525,9 @@ def _path_roots(model: Any, P: Array, max_positions: int | None) -> list[Array]:
     Otherwise the corners of the path -- samples where the direction of motion turns by more than 45° from
     one (non-zero) step to the next, as where a move reverses: θ(p(s)) has a kink there -- and, for the rest
     of ``max_positions``, points equally spaced in arc length s along the piecewise-linear path P; each
-    sample's row is the linear interpolation, in s, of the rows of its two neighbouring knots.
+    sample's row is the linear interpolation, in s, of the rows of its two neighbouring knots, scaled to the
+    exact posterior std at that sample (an interpolated row alone has a smaller norm): the pointwise std is then
+    exact and only the correlations between samples are interpolated.
     """
     unique, inverse = np.unique(P, axis=0, return_inverse=True)
     inverse = np.asarray(inverse).reshape(-1)
@@ -559,4 +563,11 @@ def _path_roots(model: Any, P: Array, max_positions: int | None) -> list[Array]:
         keep = lam > max(float(lam[-1]), 0.0) * c.shape[0] * np.finfo(float).eps
         root = vec[:, keep] * np.sqrt(lam[keep])  # (n_knots, m), root rootᵀ = cov without its null space
         roots.append((1.0 - w)[:, None] * root[lo] + w[:, None] * root[hi])
+    if knots is not unique:  # interpolated rows shrink the variance: scale each to the exact marginal std
+        _, exact = model.predict(P, return_std=True)
+        exact = np.asarray(exact, dtype=float).reshape(P.shape[0], -1)
+        for l, root in enumerate(roots):
+            norm = np.linalg.norm(root, axis=1)
+            scale = np.divide(exact[:, l], norm, out=np.ones_like(norm), where=norm > 0)
+            roots[l] = root * scale[:, None]
     return roots

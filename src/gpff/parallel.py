@@ -72,7 +72,7 @@ def check_scheduler_address(address: object) -> str:
             port = parts.port
         except ValueError:
             port = None
-        if not parts.hostname or port is None or parts.path or parts.query or parts.fragment:
+        if not parts.hostname or port is None or not 1 <= port <= 65535 or parts.path or parts.query or parts.fragment:
             raise ValueError(
                 f"the scheduler address (--scheduler) must be {scheme}://HOST:PORT with a port number 1-65535 "
                 f"({example}), got {address!r}"

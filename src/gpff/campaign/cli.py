@@ -195,7 +195,7 @@ def _keep_status(campaign: Any) -> None:
         with warnings.catch_warnings():  # the fit's warnings are the status's to report
             warnings.simplefilter("ignore")
             campaign.status()
-    except (ValueError, OSError, sqlite3.Error, ArithmeticError) as exc:  # USER_ERRORS, and a failed fit
+    except (ValueError, OSError, sqlite3.Error, ArithmeticError, RuntimeError) as exc:  # USER_ERRORS, a failed fit
         print(
             f"note: the status was not computed ({_one_line(exc)}); 'gpff campaign status' computes it",
             file=sys.stderr,

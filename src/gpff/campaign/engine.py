@@ -87,7 +87,8 @@ class Campaign(_Trials):
         self._keeps_status = False  # whether the status may be kept in the store (config = the stored one)
         self.store = store
         self.directory = directory
-        self._model: tuple[str, ParameterModel] | None = None  # (Store.data_state(), GPs fitted on those data)
+        # (Store.data_state(), GPs fitted on those data, the warnings of that fit)
+        self._model: tuple[str, ParameterModel, list[dict[str, str]]] | None = None
         self._stats: tuple[str, PositionStatistics | None] | None = None  # (Store.data_state(), gp_statistics())
         self._kept_fit: dict[str, Any] | None = None  # the last fit from statistics (gpff.campaign.refit)
         self._pending: tuple[tuple[int, str], DecisionRecord] | None = None  # ((step, data state), decision)
@@ -311,12 +312,24 @@ class Campaign(_Trials):
         Fitted on the estimates, or, past :data:`FIT_FROM_ROWS_LIMIT` of them, on the store's
         per-position statistics (:meth:`gp_statistics`: the same likelihood, to rounding); such a fit
         is kept in the store and taken again while the statistics are the same (:mod:`gpff.campaign.refit`).
+        The fit's warnings are issued again each time the model is asked for.
         """
-        from gpff.campaign import factory
+        from gpff.campaign.status import recorded_warnings, warn_again
 
         key = self.store.data_state()  # estimates are appended or withdrawn, never changed
         if self._model is not None and self._model[0] == key:
+            warn_again(self._model[2])  # the fit's warnings, each time the model is asked for
             return self._model[1]
+        with recorded_warnings() as notes:
+            model = self._fit_model()
+        self._model = (key, model, notes)
+        warn_again(notes)
+        return model
+
+    def _fit_model(self) -> ParameterModel:
+        """:meth:`parameter_model`'s fit on the current data (no cache)."""
+        from gpff.campaign import factory
+
         gp = self.config.gp
         stats = self.gp_statistics()
         if stats is None:
@@ -334,7 +347,6 @@ class Campaign(_Trials):
             model = model.fit_statistics(repeated_measurements(stats))
         elif x.shape[0]:
             model = model.fit(x, y)
-        self._model = (key, model)
         return model
 
     def feedforward(self) -> PositionDependentFeedforward:

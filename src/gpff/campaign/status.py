@@ -24,9 +24,10 @@ data span.
 from __future__ import annotations
 
 import builtins
+import contextlib
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -60,20 +61,34 @@ def campaign_status(campaign: Campaign, *, keep: bool = True) -> dict[str, Any]:
     if keep:
         kept = campaign.store.derived("status", tag)
         if kept is not None:
-            _warn_again(kept["warnings"])
+            warn_again(kept["warnings"])
             return dict(kept["status"])
     state = campaign.store.state()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")  # every warning is kept; the caller's filters apply when they are issued
+    with recorded_warnings() as notes:
         status = compute_status(campaign)
-    notes = [{"category": w.category.__name__, "message": str(w.message)} for w in caught]
     if keep:
         campaign.store.keep_derived("status", tag, state, {"status": status, "warnings": notes})
-    _warn_again(notes)
+    warn_again(notes)
     return status
 
 
-def _warn_again(notes: Sequence[dict[str, str]]) -> None:
+@contextlib.contextmanager
+def recorded_warnings() -> Iterator[list[dict[str, str]]]:
+    """Record every warning issued inside (none is shown) as ``{"category", "message"}`` notes, JSON-able.
+
+    The notes fill the yielded list when the block ends; :func:`warn_again` issues them, under the
+    caller's filters.
+    """
+    notes: list[dict[str, str]] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")  # every warning is kept; the caller's filters apply when they are issued
+        try:
+            yield notes
+        finally:
+            notes.extend({"category": w.category.__name__, "message": str(w.message)} for w in caught)
+
+
+def warn_again(notes: Sequence[dict[str, str]]) -> None:
     """Issue the warnings a status computation gave (kept with it), so that a kept status warns as a computed one.
 
     The category is looked up by name — Python's warnings, gpff's campaign warning, scikit-learn's when it
