@@ -70,14 +70,25 @@ def test_a_kind_is_shown_once_and_campaign_warnings_keep_their_words():
     assert warning_lines([]) == []
 
 
-def test_a_command_prints_the_gp_convergence_warning_as_one_line(tmp_path, capsys):
+def _new_campaign(tmp_path: Path) -> Path:
+    """A campaign of the template on the simulated beam, initialised by the command line."""
     config = tmp_path / "c.toml"
     config.write_text(TEMPLATE.read_text(encoding="utf-8") + '\n[machine]\nkind = "beam"\nnoise_std = 1e-9\n')
     directory = tmp_path / "c"
     assert main(["campaign", "init", str(directory), "--config", str(config)]) == 0
-    # equal estimates at two positions: nothing determines the noise, its fit ends on the lower bound
+    return directory
+
+
+def _undetermined_noise(tmp_path: Path) -> Path:
+    """Equal estimates at two positions: nothing determines the noise, its fit ends on the lower bound."""
     estimates = tmp_path / "e.csv"
     estimates.write_text("0.0,0.15,1e-5\n0.1,0.15,1e-5\n", encoding="utf-8")
+    return estimates
+
+
+def test_a_command_prints_the_gp_convergence_warning_as_one_line(tmp_path, capsys):
+    directory = _new_campaign(tmp_path)
+    estimates = _undetermined_noise(tmp_path)
     assert main(["campaign", "append", str(directory), str(estimates)]) == 0
     capsys.readouterr()
     assert main(["campaign", "status", str(directory)]) == 0
@@ -94,12 +105,8 @@ def test_a_kept_status_warns_as_the_computed_one_did(tmp_path):
     import subprocess
     import sys
 
-    config = tmp_path / "c.toml"
-    config.write_text(TEMPLATE.read_text(encoding="utf-8") + '\n[machine]\nkind = "beam"\nnoise_std = 1e-9\n')
-    directory = tmp_path / "c"
-    assert main(["campaign", "init", str(directory), "--config", str(config)]) == 0
-    estimates = tmp_path / "e.csv"
-    estimates.write_text("0.0,0.15,1e-5\n0.1,0.15,1e-5\n", encoding="utf-8")
+    directory = _new_campaign(tmp_path)
+    estimates = _undetermined_noise(tmp_path)
 
     def gpff(*args: str) -> tuple[str, bool]:
         code = (
@@ -124,12 +131,8 @@ def test_a_status_after_a_fit_in_the_same_process_keeps_the_fits_warnings(tmp_pa
 
     from gpff.campaign.engine import Campaign
 
-    config = tmp_path / "c.toml"
-    config.write_text(TEMPLATE.read_text(encoding="utf-8") + '\n[machine]\nkind = "beam"\nnoise_std = 1e-9\n')
-    directory = tmp_path / "c"
-    assert main(["campaign", "init", str(directory), "--config", str(config)]) == 0
-    estimates = tmp_path / "e.csv"
-    estimates.write_text("0.0,0.15,1e-5\n0.1,0.15,1e-5\n", encoding="utf-8")
+    directory = _new_campaign(tmp_path)
+    estimates = _undetermined_noise(tmp_path)
     with Campaign.open(directory) as c:
         c.append_file(estimates)
         with warnings.catch_warnings(record=True) as fit:
