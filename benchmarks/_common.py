@@ -30,6 +30,11 @@ def best_time(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
     return best, value
 
 
+def best_of(fn: Callable[[], Any], repeats: int = 3) -> float:
+    """Minimum wall time of ``repeats`` calls, s."""
+    return best_time(fn, repeats)[0]
+
+
 def traced_peak(fn: Callable[[], Any]) -> tuple[int, Any]:
     """Peak of the memory Python allocates during one call of ``fn`` (tracemalloc; numpy arrays count), bytes."""
     tracemalloc.start()

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from _common import fitted_exponent, target
+from _common import best_of, fitted_exponent, target
 from gpff.cases.cs2 import CS2Config
 from gpff.cases.cs2.evaluation import evaluate_positions
 from gpff.cases.cs2.report import write_cs2_report
@@ -61,15 +61,6 @@ EVALUATION_SIZES = (1, 2, 4, 8)
 TRAINING_SIZES = (3, 5, 9, 15)
 
 
-def best_of(fn, repeats: int = 5) -> float:
-    times = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - started)
-    return min(times)
-
-
 def trial_costs() -> tuple[int, float, float]:
     """Samples per trial, seconds per twin trial and per frozen-loop simulation (best of 5)."""
     twin = WirebonderTwin()
@@ -79,8 +70,8 @@ def trial_costs() -> tuple[int, float, float]:
     position = np.array([0.012, -0.008])
     loop = twin.frozen_loop(position)
     with threadpool_limits(limits=1, user_api="blas"):
-        ours = best_of(lambda: twin.run_trial(position, reference, feedforward))
-        base = best_of(lambda: loop.simulate(reference, feedforward))
+        ours = best_of(lambda: twin.run_trial(position, reference, feedforward), 5)
+        base = best_of(lambda: loop.simulate(reference, feedforward), 5)
     return reference.shape[0], ours, base
 
 

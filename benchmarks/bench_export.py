@@ -18,7 +18,6 @@ from __future__ import annotations
 import shutil
 import subprocess
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +26,7 @@ from sklearn.gaussian_process.kernels import RBF
 from sklearn.gaussian_process.kernels import ConstantKernel as C
 from threadpoolctl import threadpool_limits
 
-from _common import mib, target, traced_peak
+from _common import best_of, mib, target, traced_peak
 from gpff.basis import Basis
 from gpff.export import load_json, write_c, write_json
 from gpff.feedforward import PositionDependentFeedforward
@@ -84,15 +83,6 @@ def make_model(seed: int = 0) -> ParameterModel:
     Y = truth + rng.standard_normal(truth.shape) * [1e-4, 1e-7]
     kernels = [C(1e-4) * RBF([0.1, 0.08]), C(4e-10) * RBF([0.12, 0.06])]
     return ParameterModel(kernels, mean=["constant", "zero"], noise_variance=[1e-8, 1e-14], optimizer=None).fit(P, Y)
-
-
-def best_of(fn, repeats: int = 3) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def main() -> None:

@@ -14,7 +14,6 @@ Run: ``.venv/bin/python benchmarks/bench_gp.py``
 
 from __future__ import annotations
 
-import time
 import warnings
 
 import numpy as np
@@ -24,7 +23,7 @@ from sklearn.gaussian_process.kernels import RBF, WhiteKernel
 from sklearn.gaussian_process.kernels import ConstantKernel as C
 from threadpoolctl import threadpool_limits
 
-from _common import mib, target, traced_peak
+from _common import best_of, mib, target, traced_peak
 from gpff.gp import ParameterModel, aggregate
 
 N_PARAMS, N_POS, N_REP, N_RESTARTS, REPEATS = 5, 15, 8, 5, 3
@@ -42,19 +41,10 @@ def make_data(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return P, truth + 1e-3 * rng.standard_normal(truth.shape)
 
 
-def best_of(fn, repeats: int = REPEATS) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
-
-
 def main() -> None:
     P, Y = make_data()
     model = ParameterModel(n_restarts=N_RESTARTS, random_state=0)
-    t_ours = best_of(lambda: model.fit(P, Y))
+    t_ours = best_of(lambda: model.fit(P, Y), REPEATS)
 
     widths = np.ptp(P, axis=0)
     data = aggregate(P, Y)
@@ -76,7 +66,7 @@ def main() -> None:
         return lml
 
     with threadpool_limits(limits=1, user_api="blas"):
-        t_sk = best_of(sklearn_fit)
+        t_sk = best_of(sklearn_fit, REPEATS)
         peak_sk, sk_lml = traced_peak(sklearn_fit)
     peak_ours, _ = traced_peak(lambda: ParameterModel(n_restarts=N_RESTARTS, random_state=0).fit(P, Y))
 

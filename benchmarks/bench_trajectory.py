@@ -16,24 +16,13 @@ Every ratio is measured in the same run; problem sizes are printed.
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable
 from functools import partial
 
 import numpy as np
 from scipy.interpolate import PPoly
 
+from _common import best_of
 from gpff.trajectory import Profile, fifth_order, fourth_order
-
-
-def best_time(fn: Callable[[], object], repeat: int = 5) -> float:
-    """Best wall time (s) of ``repeat`` calls."""
-    best = math.inf
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def ppoly_of(prof: Profile) -> PPoly:
@@ -46,9 +35,9 @@ def ppoly_of(prof: Profile) -> PPoly:
 
 
 def main() -> None:
-    t_cs1 = best_time(lambda: fourth_order(0.5e-3, 1e-3, 1e-2, 0.25, 20.0, 1e-3))
+    t_cs1 = best_of(lambda: fourth_order(0.5e-3, 1e-3, 1e-2, 0.25, 20.0, 1e-3), 5)
     long = fifth_order(0.5, 0.05, 1.0, 50.0, 5e3, 5e5, 1e-4)
-    t_long = best_time(lambda: fifth_order(0.5, 0.05, 1.0, 50.0, 5e3, 5e5, 1e-4), repeat=3)
+    t_long = best_of(lambda: fifth_order(0.5, 0.05, 1.0, 50.0, 5e3, 5e5, 1e-4), 3)
     print(f"fourth_order CS1 (N = 654): {t_cs1 * 1e3:.2f} ms")
     print(f"fifth_order 0.5 m, ts = 0.1 ms (N = {long.n_samples}): {t_long * 1e3:.1f} ms")
 
@@ -64,8 +53,8 @@ def main() -> None:
         t = np.sort(rng.uniform(0.0, prof.duration, 1_000_000))
         pp = ppoly_of(prof)
         n = prof.order - 1
-        ours = best_time(partial(prof.evaluate, t, n))
-        base = best_time(partial(pp, t, nu=n))
+        ours = best_of(partial(prof.evaluate, t, n), 5)
+        base = best_of(partial(pp, t, nu=n), 5)
         dev = np.max(np.abs(prof.evaluate(t, n) - pp(t, nu=n))) / prof.peaks[n - 1]
         bound = prof.peaks[n - 1]
         b = prof.breakpoints

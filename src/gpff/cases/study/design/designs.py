@@ -84,24 +84,8 @@ def fit_snap_gp(
     random_state: int,
     fixed_from: ParameterModel | None = None,
 ) -> ParameterModel:
-    """GP of the snap parameter: σ_f, ℓ by marginal likelihood (CS1's bounds and restarts), or ``fixed_from``'s.
-
-    Parameters
-    ----------
-    config
-        Supplies the domain, the initial length scale and the number of restarts.
-    kind
-        ``"symmetric"`` or ``"plain"``.
-    positions : ndarray, shape (n,)
-        Training positions, m.
-    values : ndarray, shape (n,)
-        k_fs estimates, kg s².
-    noise
-        Fixed noise variance σ², (kg s²)².
-    random_state
-        Seed of the optimiser's random restarts.
-    fixed_from
-        A fitted model whose kernel is kept (no optimisation).
+    """GP of the snap parameter with the kernel ``kind`` (``"symmetric"`` or ``"plain"``): CS1's
+    :func:`~gpff.cases.cs1.interpolation.fit_snap_model` (arguments, shapes and units there).
     """
     kernel_of = lambda sf, ls: snap_kernel(kind, sf, ls)  # noqa: E731
     return fit_snap_model(
