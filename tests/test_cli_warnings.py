@@ -140,8 +140,8 @@ def test_a_status_after_a_fit_in_the_same_process_keeps_the_fits_warnings(tmp_pa
             c.parameter_model()
         with warnings.catch_warnings(record=True) as status:
             warnings.simplefilter("always")
-            c.status()  # the model is cached: no new fit, yet its warning is the status's too
-    assert fit and [str(w.message) for w in status] == [str(w.message) for w in fit]
+            c.status()  # the model is cached: no new fit, so no second warning in this process
+    assert fit and not status
     capsys.readouterr()
     assert main(["campaign", "status", str(directory)]) == 0  # answered from the store
     assert "GP hyperparameter fit did not converge" in capsys.readouterr().err

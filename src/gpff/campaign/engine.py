@@ -312,19 +312,25 @@ class Campaign(_Trials):
         Fitted on the estimates, or, past :data:`FIT_FROM_ROWS_LIMIT` of them, on the store's
         per-position statistics (:meth:`gp_statistics`: the same likelihood, to rounding); such a fit
         is kept in the store and taken again while the statistics are the same (:mod:`gpff.campaign.refit`).
-        The fit's warnings are issued again each time the model is asked for.
+        The fit warns once; :meth:`fit_warnings` keeps what it said.
         """
         from gpff.campaign.status import recorded_warnings, warn_again
 
         key = self.store.data_state()  # estimates are appended or withdrawn, never changed
         if self._model is not None and self._model[0] == key:
-            warn_again(self._model[2])  # the fit's warnings, each time the model is asked for
             return self._model[1]
         with recorded_warnings() as notes:
             model = self._fit_model()
         self._model = (key, model, notes)
         warn_again(notes)
         return model
+
+    def fit_warnings(self) -> list[dict[str, str]]:
+        """The warnings of the fit of :meth:`parameter_model` on the current data (``{"category", "message"}``);
+        empty when the model was not fitted in this process at the current data."""
+        if self._model is not None and self._model[0] == self.store.data_state():
+            return list(self._model[2])
+        return []
 
     def _fit_model(self) -> ParameterModel:
         """:meth:`parameter_model`'s fit on the current data (no cache)."""

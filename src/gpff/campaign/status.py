@@ -64,11 +64,13 @@ def campaign_status(campaign: Campaign, *, keep: bool = True) -> dict[str, Any]:
             warn_again(kept["warnings"])
             return dict(kept["status"])
     state = campaign.store.state()
-    with recorded_warnings() as notes:
+    cached = campaign.fit_warnings()  # a fit made earlier in this process warned then, not during the status
+    with recorded_warnings() as fresh:
         status = compute_status(campaign)
-    if keep:
+    if keep:  # the kept status holds both, so that answering it from the store warns as the fit did
+        notes = [*cached, *(n for n in fresh if n not in cached)]
         campaign.store.keep_derived("status", tag, state, {"status": status, "warnings": notes})
-    warn_again(notes)
+    warn_again(fresh)  # each warning once in this process
     return status
 
 
