@@ -15,8 +15,10 @@ Timed (wall time, one run each; the import floors best of 3), as a user meets th
 - refit of the GPs after it (``Campaign.parameter_model`` of a freshly opened campaign: statistics
   read, the full hyperparameter search), compared with a fit from scratch; and a refit on unchanged
   statistics (the fit kept in the store, see gpff.campaign.refit);
-- status computed (in process, and as ``gpff campaign status DIR`` in a new process);
-- ``gpff campaign append DIR FILE`` as a new process (it refits and keeps the status), then
+- status computed (in process, and as ``gpff campaign status DIR`` in a new process: the case after
+  a write through the library; every command that records something keeps the status);
+- ``gpff campaign append DIR FILE`` as a new process (it refits and keeps the status; its parts
+  measured above and the import of gpff.gp printed beside it), then
   ``gpff campaign status DIR`` (new process, and in process) right after it;
 - unappend of a file of 10⁴ rows (``Campaign.unappend_file``), in process.
 
@@ -124,7 +126,8 @@ def main() -> None:
             "imports of every status process (gpff.cli, engine, store, status)",
             floor("import gpff.cli, gpff.campaign.cli, gpff.campaign.engine, gpff.campaign.status"),
         )
-        line("import gpff.gp (scikit-learn, scipy: a status that refits)", floor("import gpff.gp"))
+        t_gp_import = floor("import gpff.gp")
+        line("import gpff.gp (scikit-learn, scipy: a status that refits)", t_gp_import)
 
         print(f"steps at {n0} estimates                                             time [s]  target")
         import gpff.campaign.refit  # noqa: F401  (imported by the first refit: no part of its time)
@@ -157,7 +160,11 @@ def main() -> None:
             t_status_in, status = timed(lambda: compute_status(c))
         line("status computed (fresh open; the kept fit, decision, posterior), in process", t_status_in, 1.0)
         t_cli_computed = process("campaign", "status", directory)
-        line("gpff campaign status DIR, computed (new process; the kept fit; keeps it)", t_cli_computed, 1.0)
+        line(
+            "gpff campaign status DIR, computed (new process; the kept fit; keeps it: after a library write)",
+            t_cli_computed,
+            1.0,
+        )
         t_cli_kept = process("campaign", "status", directory)
         line("gpff campaign status DIR, kept (new process)", t_cli_kept, 1.0)
         third = estimates_file(folder / "third.npz", 10_002)
@@ -173,6 +180,11 @@ def main() -> None:
             f"gpff campaign append DIR FILE ({ROWS_PER_FILE} rows; refits, keeps the status), new process",
             t_cli_append,
             2.0,
+        )
+        parts = t_gp_import + t_append + t_refit + t_status_in
+        print(
+            f"    its parts: import gpff.gp {t_gp_import:.3f} + append {t_append:.3f} + refit {t_refit:.3f} "
+            f"+ status {t_status_in:.3f} = {parts:.3f} s (the interpreter, numpy and the store's close besides)"
         )
         t_cli_after = process("campaign", "status", directory)
         line("gpff campaign status DIR right after it (new process)", t_cli_after, 1.0)

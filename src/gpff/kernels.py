@@ -327,20 +327,41 @@ class ReflectiveSymmetric(WrapperKernel):
     def _call_gradient(self, X: NDArray, RX: NDArray) -> tuple[NDArray, NDArray]:
         n = X.shape[0]
         Kz, Gz = self.kernel(np.vstack([X, RX]), eval_gradient=True)
+        blocks = [(Kz[:n, :n], Gz[:n, :n]), (Kz[:n, n:], Gz[:n, n:])]
+        if not self._invariant:
+            blocks += [(Kz[n:, :n], Gz[n:, :n]), (Kz[n:, n:], Gz[n:, n:])]
+        return self.combine_blocks(blocks)
+
+    def combine_blocks(self, blocks: Sequence[tuple[NDArray, NDArray]]) -> tuple[NDArray, NDArray]:
+        """The kernel matrix on X and its gradient from the base kernel's blocks.
+
+        Parameters
+        ----------
+        blocks : sequence of (K, G)
+            The base kernel and its gradient (n, n) and (n, n, n_dims) on (X, X) and (X, RX), and,
+            for a base that is not R-invariant (``kernel.is_stationary()`` false), also on (RX, X)
+            and (RX, RX); X in m.
+
+        Returns
+        -------
+        K : ndarray, shape (n, n)
+        K_gradient : ndarray, shape (n, n, n_dims)
+        """
+        (Kxx, Gxx), (Kxr, Gxr) = blocks[0], blocks[1]
         if self._invariant:
-            K = Kz[:n, :n] + Kz[:n, n:]
-            G = Gz[:n, :n] + Gz[:n, n:]
+            K, G = Kxx + Kxr, Gxx + Gxr
         else:
-            K = 0.5 * (Kz[:n, :n] + Kz[:n, n:] + Kz[n:, :n] + Kz[n:, n:])
-            G = 0.5 * (Gz[:n, :n] + Gz[:n, n:] + Gz[n:, :n] + Gz[n:, n:])
+            (Krx, Grx), (Krr, Grr) = blocks[2], blocks[3]
+            K = 0.5 * (Kxx + Kxr + Krx + Krr)
+            G = 0.5 * (Gxx + Gxr + Grx + Grr)
         K = 0.5 * (K + K.T)
         G = 0.5 * (G + G.transpose(1, 0, 2))
         if not self.normalized:
             return K, G
-        a, da = np.diag(Kz[:n, :n]).copy(), np.einsum("iip->ip", Gz[:n, :n])
+        a, da = np.diag(Kxx).copy(), np.einsum("iip->ip", Gxx)
         if not self._invariant:
-            a = 0.5 * (a + np.diag(Kz[n:, n:]))
-            da = 0.5 * (da + np.einsum("iip->ip", Gz[n:, n:]))
+            a = 0.5 * (a + np.diag(Krr))
+            da = 0.5 * (da + np.einsum("iip->ip", Grr))
         s, ds = np.diag(K).copy(), np.einsum("iip->ip", G)
         w = self._weights(a, s)
         ok = w > 0.0

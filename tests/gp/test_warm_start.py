@@ -33,13 +33,13 @@ def _model() -> ParameterModel:
 def evaluations(monkeypatch):
     """Counts the LML evaluations of the hyperparameter search."""
     count = [0]
-    inner = optimise.log_marginal_likelihood
+    inner = optimise.lml_of_matrices
 
     def counted(*args, **kwargs):
         count[0] += 1
         return inner(*args, **kwargs)
 
-    monkeypatch.setattr(optimise, "log_marginal_likelihood", counted)
+    monkeypatch.setattr(optimise, "lml_of_matrices", counted)
     return count
 
 

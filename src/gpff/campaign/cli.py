@@ -103,6 +103,8 @@ def _cmd_next(args: argparse.Namespace) -> int:
             print("campaign finished: no more trials to request")
         else:
             print(path)
+        sys.stdout.flush()
+        _keep_status(c)
     return 0
 
 
@@ -131,6 +133,8 @@ def _cmd_ingest(args: argparse.Namespace) -> int:
         )
         if c.finished():
             print("campaign finished")
+        sys.stdout.flush()
+        _keep_status(c)
     return 0
 
 
@@ -186,7 +190,8 @@ def _cmd_append(args: argparse.Namespace) -> int:
 
 
 def _keep_status(campaign: Any) -> None:
-    """After ``append``/``unappend``: refit the GPs and keep the status, so that ``status`` is answered from the store.
+    """After a command that recorded something: refit the GPs and keep the status, so that ``status`` is answered
+    from the store (a new process then imports no GP code for it).
 
     The estimates are committed already: a status that cannot be computed now is reported on stderr
     (the next ``status`` says why in full) and is no failure of the command.

@@ -249,13 +249,15 @@ class Store(_RowReader, _History, _Statistics):
             if not records:
                 return
             keys = row_keys([r.position for r in records], [np.ravel(r.theta) for r in records])
-            self._db.executemany(
-                keyed,
-                [
-                    (r.step, _pos_json(r.position), encode_array(r.theta), r.source, key)
-                    for r, key in zip(records, keys)
-                ],
-            )
+            texts: dict[bytes, str] = {}  # operation repeats few positions: each one's text once
+            rows = []
+            for r, key in zip(records, keys):
+                raw = np.asarray(r.position, dtype=float).tobytes()
+                text = texts.get(raw)
+                if text is None:
+                    text = texts[raw] = _pos_json(r.position)
+                rows.append((r.step, text, encode_array(r.theta), r.source, key))
+            self._db.executemany(keyed, rows)
             self._update_statistics([r.position for r in records], [r.theta for r in records])
 
     def add_request(self, rec: RequestRecord) -> None:

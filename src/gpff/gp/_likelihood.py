@@ -122,14 +122,38 @@ def log_marginal_likelihood(
     numpy.linalg.LinAlgError
         If Σ is not positive definite.
     """
+    if eval_gradient:
+        K, dK = kernel(data.positions, eval_gradient=True)
+        return lml_of_matrices(K, dK, data, noise_variance, prior_mean, column)
+    return lml_of_matrices(kernel(data.positions), None, data, noise_variance, prior_mean, column)
+
+
+@overload
+def lml_of_matrices(
+    K: NDArray, dK: NDArray, data: RepeatedMeasurements, noise_variance: float, prior_mean: float | None, column: int
+) -> tuple[float, NDArray[np.float64]]: ...
+
+
+@overload
+def lml_of_matrices(
+    K: NDArray, dK: None, data: RepeatedMeasurements, noise_variance: float, prior_mean: float | None, column: int
+) -> float: ...
+
+
+def lml_of_matrices(
+    K: NDArray,
+    dK: NDArray | None,
+    data: RepeatedMeasurements,
+    noise_variance: float,
+    prior_mean: float | None,
+    column: int,
+) -> float | tuple[float, NDArray[np.float64]]:
+    """:func:`log_marginal_likelihood` from the kernel matrix K (n_u, n_u) at ``data.positions`` (unit²)
+    and, for the gradient, its gradient dK (n_u, n_u, n_dims); dK None: the likelihood alone."""
     noise = float(noise_variance)
     ybar, m = data.means[:, column], data.counts.astype(float)
     n_u, n = data.n_unique, data.n_total
     ss = float(data.sum_squares[column])
-    if eval_gradient:
-        K, dK = kernel(data.positions, eval_gradient=True)
-    else:
-        K = kernel(data.positions)
     f = _factor(K, m, ybar, noise, prior_mean)
     lml = (
         -0.5 * float((ybar - f.mean) @ f.alpha)
@@ -139,7 +163,7 @@ def log_marginal_likelihood(
         - 0.5 * float(np.sum(np.log(m)))
         - 0.5 * ss / noise
     )
-    if not eval_gradient:
+    if dK is None:
         return lml
     S_inv = scipy.linalg.cho_solve((f.chol, True), np.eye(n_u), check_finite=False)
     W = np.outer(f.alpha, f.alpha) - S_inv  # ½ tr(W dΣ) is d log N(ȳ | μ, Σ)

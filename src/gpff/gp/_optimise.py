@@ -13,7 +13,8 @@ from sklearn.gaussian_process.kernels import Kernel
 from threadpoolctl import threadpool_limits
 
 from gpff.gp._data import RepeatedMeasurements
-from gpff.gp._likelihood import log_marginal_likelihood
+from gpff.gp._likelihood import lml_of_matrices
+from gpff.gp._prepared import prepare
 
 
 def optimise_hyperparameters(
@@ -64,13 +65,13 @@ def optimise_hyperparameters(
             "so the fit cannot start: the estimates' magnitudes overflow or underflow when squared; "
             "rescale the parameter's estimates or give finite noise_variance_bounds and kernel bounds"
         )
-    work = clone(kernel)
+    matrices = prepare(kernel, data.positions)  # the kernel and its gradient as a function of theta
 
     def objective(x: NDArray) -> tuple[float, NDArray]:
-        work.theta = x[:p]
         s2 = math.exp(x[p]) if free_noise else noise
         try:
-            lml, grad = log_marginal_likelihood(work, data, s2, prior_mean, column=col, eval_gradient=True)
+            K, dK = matrices(x[:p])
+            lml, grad = lml_of_matrices(K, dK, data, s2, prior_mean, col)
         except np.linalg.LinAlgError:
             return np.inf, np.zeros_like(x)
         return -lml, -(grad if free_noise else grad[:p])
