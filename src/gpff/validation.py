@@ -8,6 +8,13 @@ from typing import SupportsFloat, SupportsIndex
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+#: Largest |estimate| a parameter model takes, in the parameter's unit. The fit squares the
+#: estimates (data scale v = mean(y²)), widens v by up to 10² for the signal-variance bounds and
+#: sums over the data: (1e100)² · 10² · 10⁵ data = 1e207, a hundred decades below the float64
+#: overflow at 1.8e308, while 1e155 squared already overflows. (Here, not in gpff.gp, so that a
+#: command that checks estimates without fitting imports no GP code.)
+MAX_ABS_ESTIMATE = 1e100
+
 
 def positive_scalar(value: object, name: str, *, allow_zero: bool = False) -> float:
     """Return ``value`` as a float after checking it is finite and positive.

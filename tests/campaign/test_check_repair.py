@@ -80,6 +80,30 @@ def test_a_damaged_stored_configuration_names_the_store_not_the_users_file(finis
     assert "stored configuration" in out
 
 
+def test_a_damaged_stored_kernel_is_named_when_the_gps_are_used_and_by_check(finished, tmp_path, gpff, user_error):
+    """The stored configuration's kernels are built (scikit-learn imported) only when a command uses the GPs:
+    one that records only still works, every one that uses them names the damage, and so does check."""
+    db = sqlite3.connect(finished / STORE_NAME)
+    text = db.execute("SELECT value FROM meta WHERE key = 'config'").fetchone()[0]
+    db.close()
+    assert text.count("length_scale = 0.2") >= 1
+    _tamper(
+        finished,
+        "UPDATE meta SET value = ? WHERE key = 'config'",
+        text.replace("length_scale = 0.2", "length_scale = -0.2", 1),
+    )
+    estimates = tmp_path / "e.csv"
+    estimates.write_text("0.012,0.157,1.1e-5\n", encoding="utf-8")
+    rc, out, _ = gpff("campaign", "append", "--no-refit", finished, estimates)
+    assert rc == 0 and "appended 1 estimate(s)" in out
+    for command in (["status"], ["report", "--out", str(tmp_path / "r")]):
+        rc, _, err = gpff("campaign", command[0], finished, *command[1:])
+        user_error(rc, err, f"stored configuration in {finished / STORE_NAME} is damaged", "length_scale")
+    rc, out, err = gpff("campaign", "check", finished)
+    user_error(rc, err, "is damaged")
+    assert "stored configuration" in out and "length_scale" in out
+
+
 def test_integrity_and_schema_damage_are_reported(finished, gpff, user_error):
     _tamper(finished, "DROP TABLE withdrawals")
     rc, out, err = gpff("campaign", "check", finished)

@@ -213,7 +213,7 @@ def test_a_schema_1_store_is_read_and_upgraded_by_its_first_append(fresh, tmp_pa
     path.write_text("0.01,0.157,1e-5\n")
     assert _append(fresh, path, capsys)[0] == 0
     dump = _dump(fresh)
-    assert dict(dump["meta"])["schema_version"] == str(SCHEMA_VERSION) == "4"
+    assert dict(dump["meta"])["schema_version"] == str(SCHEMA_VERSION) == "5"
     assert dump["appended_files"] == [(file_checksum(path), "operation:est.csv", 1)]
     assert _append(fresh, path, capsys)[0] == 2
 

@@ -45,3 +45,18 @@ def test_next_and_ingest_keep_the_status(tmp_path, campaign_config):
     measured = next((directory / "inbox").glob("*.measured.npz"))
     _gpff("campaign", "ingest", directory, measured)
     _status_fits_nothing(directory)
+
+
+def test_append_without_refit_records_only_and_the_next_status_computes(tmp_path, campaign_config):
+    directory = tmp_path / "c"
+    _gpff("campaign", "init", directory, "--config", campaign_config())
+    estimates = tmp_path / "e.csv"
+    estimates.write_text("-0.1,0.157,1.1e-5\n0.0,0.158,1.0e-5\n0.1,0.157,1.2e-5\n", encoding="utf-8")
+    out, imported = _gpff("campaign", "append", "--no-refit", directory, estimates)
+    assert "appended 3 estimate(s)" in out and not imported  # nothing fitted
+    out, imported = _gpff("campaign", "status", directory, "--json")
+    assert imported  # the status was computed now
+    with Campaign.open(directory, readonly=True) as c:
+        assert json.loads(out) == json.loads(json.dumps(compute_status(c)))
+        assert c.store.gp_data_count() == 3
+    _status_fits_nothing(directory)  # and kept

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import sqlite3
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -20,6 +21,7 @@ from sklearn.gaussian_process.kernels import ConstantKernel as C
 import gpff.campaign.engine as engine
 from gpff import __version__
 from gpff.campaign import factory, refit
+from gpff.campaign.blobs import encode_array
 from gpff.campaign.check import check_campaign
 from gpff.campaign.engine import Campaign, CampaignError, repeated_measurements
 from gpff.campaign.status import STATUS_FORMAT, compute_status
@@ -29,19 +31,22 @@ from gpff.gp import ParameterModel, aggregate, log_marginal_likelihood
 
 
 def _loop_statistics(store: Store) -> dict[tuple[float, ...], tuple[int, list[float], list[float], list, list]]:
-    """Per position: count, Σθ, Welford Σ(θ−mean)², min, max, one row at a time in id order (Python floats)."""
-    out: dict[tuple[float, ...], list] = {}
+    """Per position: count, Σθ, Σ(θ−mean)², min, max of the GP data, in exact rational arithmetic
+    (fractions.Fraction) rounded once to float: the oracle of the store's exact sums."""
+    rows: dict[tuple[float, ...], list[list[Fraction]]] = {}
+    raw: dict[tuple[float, ...], list[list[float]]] = {}
     for e in store.estimates():
         key = tuple(float(v) + 0.0 for v in e.position)
-        n, s, m2, lo, hi = out.get(key, (0, [0.0] * e.theta.size, [0.0] * e.theta.size, None, None))
-        y = [float(v) for v in e.theta]
-        delta = [yj - sj / max(n, 1) for yj, sj in zip(y, s)]
-        s = [sj + yj for sj, yj in zip(s, y)]
-        m2 = [mj + dj * (yj - sj / (n + 1)) for mj, dj, yj, sj in zip(m2, delta, y, s)]
-        lo = y if lo is None else [min(a, b) for a, b in zip(lo, y)]
-        hi = y if hi is None else [max(a, b) for a, b in zip(hi, y)]
-        out[key] = [n + 1, s, m2, lo, hi]
-    return {k: tuple(v) for k, v in out.items()}
+        rows.setdefault(key, []).append([Fraction(float(v)) for v in e.theta])
+        raw.setdefault(key, []).append([float(v) for v in e.theta])
+    out = {}
+    for key, values in rows.items():
+        n = len(values)
+        sums = [sum(col, Fraction(0)) for col in zip(*values)]
+        m2 = [sum(((v - s / n) ** 2 for v in col), Fraction(0)) for col, s in zip(zip(*values), sums)]
+        cols = list(zip(*raw[key]))
+        out[key] = (n, [float(s) for s in sums], [float(m) for m in m2], [min(c) for c in cols], [max(c) for c in cols])
+    return out
 
 
 def _assert_statistics_are_the_rows(campaign: Campaign) -> None:
@@ -63,7 +68,7 @@ def _assert_statistics_are_the_rows(campaign: Campaign) -> None:
     two_pass = aggregate(x, y)
     np.testing.assert_array_equal(stats.positions, two_pass.positions)
     np.testing.assert_array_equal(stats.counts, two_pass.counts)
-    np.testing.assert_array_equal(stats.means, two_pass.means)  # Σθ added in the same order, divided alike
+    np.testing.assert_allclose(stats.means, two_pass.means, rtol=1e-13)  # exact Σθ vs Σθ added in floats
     scale = np.maximum(two_pass.sum_squares, np.sum(y**2, axis=0) * 1e-16)
     assert np.all(np.abs(stats.sum_squares.sum(axis=0) - two_pass.sum_squares) <= 1e-12 * scale)
     assert store.gp_data_count() == x.shape[0]
@@ -111,6 +116,53 @@ def test_statistics_follow_appends_repeats_and_withdrawals_bit_for_bit(campaign_
         _write(tmp_path / "one-more.npz", xa[:1], ya[:1])  # row 1 of a.npz still is
         with pytest.raises(CampaignError, match="1 of its 1 estimate"):
             c.append_file(tmp_path / "one-more.npz")
+
+
+def test_withdrawing_the_extremes_and_the_order_of_the_rows(campaign_config, tmp_path):
+    """The exact sums do not depend on the order of the rows; a withdrawal of a position's extremes finds
+    them again from what remains."""
+    rng = np.random.default_rng(12)
+    sites = [-0.1, 0.0, 0.1]
+    x, y = _rows(rng, sites, 30)
+    at = x[:, 0] == 0.0
+    lo, hi = np.argmin(np.where(at, y[:, 0], np.inf)), np.argmax(np.where(at, y[:, 1], -np.inf))
+    taken = np.zeros(len(x), bool)
+    taken[[lo, hi]] = True  # the smallest θ₁ and the largest θ₂ at 0.0 go in a file of their own
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "rest.npz", x[~taken], y[~taken])
+        _write(tmp_path / "extremes.npz", x[taken], y[taken])
+        c.append_file(tmp_path / "extremes.npz")
+        c.append_file(tmp_path / "rest.npz")
+        _assert_statistics_are_the_rows(c)
+        c.unappend_file(tmp_path / "extremes.npz")
+        _assert_statistics_are_the_rows(c)
+        withdrawn = c.store.position_statistics()
+    reversed_rows = tmp_path / "reversed.npz"
+    _write(reversed_rows, x[~taken][::-1], y[~taken][::-1])
+    with _campaign(campaign_config, tmp_path / "fresh") as c:
+        c.append_file(reversed_rows)
+        fresh = c.store.position_statistics()
+    assert withdrawn is not None and fresh is not None
+    for name in ("positions", "counts", "sums", "sum_squares", "minimum", "maximum"):
+        np.testing.assert_array_equal(getattr(withdrawn, name), getattr(fresh, name))  # bit for bit
+
+
+def test_extremes_are_found_again_whatever_text_the_positions_were_written_in(campaign_config, tmp_path):
+    """Rows are looked up by the position texts gpff writes; a store written otherwise (here '[1e-1]' for
+    0.1) is read by the texts it holds."""
+    rng = np.random.default_rng(13)
+    x, y = _rows(rng, [0.1, 0.2], 20)
+    first = int(np.argmax(np.where(x[:, 0] == 0.1, y[:, 0], -np.inf)))
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "max.npz", x[first : first + 1], y[first : first + 1])
+        _write(tmp_path / "rest.npz", np.delete(x, first, 0), np.delete(y, first, 0))
+        c.append_file(tmp_path / "max.npz")
+        c.append_file(tmp_path / "rest.npz")
+        db = c.store.connection()
+        db.execute("UPDATE estimates SET position = '[1e-1]' WHERE position = '[0.1]'")
+        db.commit()
+        c.unappend_file(tmp_path / "max.npz")
+        _assert_statistics_are_the_rows(c)
 
 
 def test_likelihood_from_stored_statistics_equals_the_full_data_likelihood(campaign_config, tmp_path):
@@ -212,7 +264,7 @@ def test_a_schema_3_store_is_read_as_is_and_upgraded_by_its_first_append(campaig
         assert c.store._stored_version() == 3
         _write(tmp_path / "b.npz", *_rows(rng, [0.0, 0.15], 6))
         c.append_file(tmp_path / "b.npz")
-        assert c.store._stored_version() == 4
+        assert c.store._stored_version() == 5
         _assert_statistics_are_the_rows(c)
         keys = dict(c.store.connection().execute("SELECT id, row_key FROM estimates"))
         for i, p, t in c.store.connection().execute("SELECT id, position, theta FROM estimates"):
@@ -220,6 +272,28 @@ def test_a_schema_3_store_is_read_as_is_and_upgraded_by_its_first_append(campaig
             assert keys[i] == row_key(*e)
         with pytest.raises(CampaignError, match="2 of its 2 estimate"):  # now through the index
             c.append_file(tmp_path / "again.npz")
+
+
+def test_a_schema_4_store_is_read_as_is_and_made_exact_by_its_next_estimate(campaign_config, tmp_path):
+    rng = np.random.default_rng(14)
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "a.npz", *_rows(rng, [-0.1, 0.0, 0.1], 30))
+        c.append_file(tmp_path / "a.npz")
+    db = sqlite3.connect(tmp_path / "c" / STORE_NAME)  # as gpff wrote it with schema 4: no exact sums
+    db.execute("ALTER TABLE position_statistics DROP COLUMN exact")
+    db.execute("UPDATE position_statistics SET sums = ? WHERE rowid = 1", (encode_array([0.1, 1e-5]),))
+    db.execute("UPDATE meta SET value = '4' WHERE key = 'schema_version'")
+    db.commit()
+    db.close()
+    with Campaign.open(tmp_path / "c", readonly=True) as c:
+        assert c.store.position_statistics() is not None
+        problems = check_campaign(c).problems  # schema 4's sums are compared to rounding: this one is off
+        assert len(problems) == 1 and "sums differ" in problems[0], problems
+    with Campaign.open(tmp_path / "c") as c:
+        _write(tmp_path / "b.npz", *_rows(rng, [0.0, 0.2], 6))
+        c.append_file(tmp_path / "b.npz")
+        assert c.store._stored_version() == 5
+        _assert_statistics_are_the_rows(c)  # computed again from the rows, exactly
 
 
 def test_check_reports_damaged_statistics_and_row_keys(campaign_config, tmp_path):
@@ -358,6 +432,6 @@ def test_status_and_report_past_the_limit_decode_no_estimate(campaign_config, tm
     two_pass = aggregate(x, y)
     assert snap.train_means
     np.testing.assert_array_equal(snap.train_x, two_pass.positions)
-    np.testing.assert_array_equal(snap.train_y, two_pass.means)
+    np.testing.assert_allclose(snap.train_y, two_pass.means, rtol=1e-13)  # exact Σθ vs Σθ added in floats
     rows = dict(snap.summary)
     assert any(v == "37 (37 from normal operation)" for v in rows.values()), rows

@@ -130,7 +130,7 @@ def check_magnitudes(campaign: Campaign, estimates: NDArray[np.float64], where: 
     CampaignError
         Naming the row (1-based), the parameter, the value and the limit.
     """
-    from gpff.gp import MAX_ABS_ESTIMATE
+    from gpff.validation import MAX_ABS_ESTIMATE
 
     names = campaign.basis.names
     stats = campaign.store.position_statistics()  # exact extremes, no estimate decoded (schema 4)
@@ -205,7 +205,8 @@ def _withdrawn_file(campaign: Campaign, sha256: str) -> bool:
 
 
 def _appended_match(campaign: Campaign, file: str | Path) -> tuple[str, str, int, list[int]]:
-    """The appended file named by ``file`` (a SHA-256, a prefix of 8+ hex digits, or a path)."""
+    """The appended file named by ``file`` (a SHA-256, a prefix of 8+ hex digits, or a path): its SHA-256,
+    name, number of estimates and the ids of their rows."""
     from gpff.signals_io import file_checksum
 
     files = campaign.store.appended_files()
@@ -228,7 +229,8 @@ def _appended_match(campaign: Campaign, file: str | Path) -> tuple[str, str, int
         raise CampaignError(f"no file {what} was appended to this campaign; appended files: {known}")
     if len(matches) > 1:
         raise CampaignError(f"SHA-256 prefix {text} names {len(matches)} appended files; give more digits")
-    return matches[0]
+    sha, name, n = matches[0]
+    return sha, name, n, campaign.store.appended_file_ids(sha)
 
 
 def _row_ids(name: str, ids: list[int], rows: tuple[int, int] | None) -> tuple[list[int], str]:

@@ -79,6 +79,6 @@ def decode_array(blob: bytes) -> NDArray[np.float64]:
         raise CorruptBlobError("stored array failed its sha256 checksum")
     shape = tuple(shape_list)
     arr = np.frombuffer(raw, dtype=header["dtype"])
-    if arr.size != int(np.prod(shape, dtype=np.int64)):
+    if 8 * arr.size != size:  # size: the bytes the shape claims (math.prod of Python ints: no overflow)
         raise CorruptBlobError("stored array size does not match its shape")
     return arr.reshape(shape).copy()

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from gpff.campaign.exact_sums import decode_exact
 from gpff.campaign.store import _SCHEMA, StoreError, _json_object
 from gpff.campaign.store_stats import accumulate, row_key
 
@@ -92,12 +93,16 @@ def check_campaign(campaign: Campaign) -> CheckReport:
             continue
         if table == "estimates" and version < 4:
             columns = [c for c in columns if c != "row_key"]  # added by schema 4
+        if table == "position_statistics" and version < 5:
+            columns = [c for c in columns if c != "exact"]  # added by schema 5
         if present[table] != columns:
             problems.append(f"table {table} has columns {present[table]}, schema {version} has {columns}")
     if problems:  # rows of a broken schema cannot be read as the commands read them
         return CheckReport(str(store.path), tuple(problems), rows)
 
     config = guarded("table meta, key 'config'", lambda: campaign.config)
+    if config is not None:
+        guarded("table meta, key 'config'", campaign.check_kernels)
     shapes: dict[str, tuple[int, ...]] = {}
     if config is not None:
         found = guarded(
@@ -162,11 +167,16 @@ def check_campaign(campaign: Campaign) -> CheckReport:
     for rid, _s, _t, _path, status in db.execute("SELECT * FROM requests"):
         if status not in ("pending", "done"):
             problems.append(f"table requests, request {rid!r}: status {status!r} is neither 'pending' nor 'done'")
-    for sha, name, n, ids in guarded("table appended_files", store.appended_files) or []:
-        if len(ids) != n:
+    held = dict(db.execute("SELECT source, COUNT(*) FROM estimates WHERE step IS NULL GROUP BY source").fetchall())
+    taken: dict[str, int] = {}
+    for sha, name, n in guarded("table appended_files", store.appended_files) or []:
+        # the k-th file named N owns the k-th block of n rows of source N (Store.appended_file_ids)
+        owned = max(0, min(n, int(held.get(name, 0)) - taken.get(name, 0)))
+        taken[name] = taken.get(name, 0) + n
+        if owned != n:
             problems.append(
                 f"table appended_files, file {sha[:12]}… ({name}): records {n} estimate(s), "
-                f"table estimates holds {len(ids)} of source {name!r}"
+                f"table estimates holds {owned} of source {name!r}"
             )
     for table in present:
         if table not in ("sqlite_sequence", "derived"):
@@ -184,7 +194,6 @@ def _statistics_problems(store: Any, rows: list[tuple[Any, Any]], guarded: Calla
         return []
     out = []
     found: dict[bytes, tuple[Any, ...]] = {r[0]: tuple(r[1:]) for r in stored}
-    names = ("count", "sums", "sum_squares", "minimum", "maximum")
     for key in sorted(set(expected) | set(found)):
         where = f"table position_statistics, position {np.frombuffer(key, dtype='<f8').tolist()} m"
         if key not in found:
@@ -192,8 +201,31 @@ def _statistics_problems(store: Any, rows: list[tuple[Any, Any]], guarded: Calla
         elif key not in expected:
             out.append(f"{where}: records {found[key][0]} estimate(s), the estimates hold none that are GP data")
         else:
-            pairs: list[tuple[Any, Any]] = list(zip(found[key], expected[key]))
-            wrong = [n for n, (a, b) in zip(names, pairs) if not np.array_equal(a, b)]
+            wrong = _differing(found[key], expected[key])
             if wrong:
                 out.append(f"{where}: {', '.join(wrong)} differ from those computed again from the estimates")
     return out
+
+
+def _differing(stored: tuple[Any, ...], expected: tuple[Any, ...]) -> list[str]:
+    """Names of the statistics of one position that differ: all bit for bit, but a schema-4 store's Σθ and
+    Σ(θ − mean)², accumulated in floats row by row, to rounding (relative 1e-9 of their scale)."""
+    count, sums, m2, lo, hi, exact = stored
+    e_count, e_sums, e_m2, e_lo, e_hi, e_exact = expected
+    wrong = [
+        n
+        for n, a, b in (("count", count, e_count), ("minimum", lo, e_lo), ("maximum", hi, e_hi))
+        if not np.array_equal(a, b)
+    ]
+    if exact is None:
+        scale = e_count * np.maximum(np.abs(e_lo), np.abs(e_hi))
+        close = [
+            np.shape(sums) == np.shape(e_sums) and np.all(np.abs(sums - e_sums) <= 1e-9 * scale),
+            np.shape(m2) == np.shape(e_m2)
+            and np.all(np.abs(m2 - e_m2) <= 1e-9 * scale * np.maximum(np.abs(e_lo), np.abs(e_hi))),
+        ]
+        return wrong + [n for n, ok in zip(("sums", "sum_squares"), close) if not ok]
+    wrong += [n for n, a, b in (("sums", sums, e_sums), ("sum_squares", m2, e_m2)) if not np.array_equal(a, b)]
+    if tuple(exact) != decode_exact(e_exact, len(exact[0])):
+        wrong.append("exact sums")
+    return wrong

@@ -185,7 +185,8 @@ def _cmd_append(args: argparse.Namespace) -> int:
         n = c.store.gp_data_count()
         print(f"appended {added} estimate(s) from {args.file}; the GPs now have {n} data")
         sys.stdout.flush()
-        _keep_status(c)
+        if not args.no_refit:
+            _keep_status(c)
     return 0
 
 
@@ -231,7 +232,8 @@ def _cmd_unappend(args: argparse.Namespace) -> int:
             f"the GPs now have {left} data"
         )
         sys.stdout.flush()
-        _keep_status(c)
+        if not args.no_refit:
+            _keep_status(c)
     return 0
 
 
@@ -320,6 +322,12 @@ def add_campaign_parser(sub: Any) -> None:
         action="store_true",
         help="accept rows equal, bit for bit, to estimates already stored (refused by default)",
     )
+    p.add_argument(
+        "--no-refit",
+        action="store_true",
+        help="record only: leave the refit of the GPs (and the status) to the next command that needs them, "
+        "for a host that records often and looks at the status seldom",
+    )
     p.set_defaults(func=_guarded(_cmd_append))
     p = cs.add_parser(
         "unappend", help="take back the estimates of an appended file (kept in the store's history, no GP data)"
@@ -335,6 +343,12 @@ def add_campaign_parser(sub: Any) -> None:
         "--rows", metavar="FIRST-LAST", help="only these estimate rows of the file (1-based, inclusive; default all)"
     )
     p.add_argument("--reason", help="why, recorded with the withdrawal")
+    p.add_argument(
+        "--no-refit",
+        action="store_true",
+        help="record only: leave the refit of the GPs (and the status) to the next command that needs them, "
+        "for a host that records often and looks at the status seldom",
+    )
     p.set_defaults(func=_guarded(_cmd_unappend))
     p = cs.add_parser("check", help="check the store: SQLite integrity, schema, every stored row (read only)")
     p.add_argument("directory")

@@ -132,14 +132,17 @@ def load_config(path: str | Path) -> CampaignConfig:
     return parse_config(text.replace("\r\n", "\n").replace("\r", "\n"))  # newlines as read_text gives them
 
 
-def parse_config(text: str, *, stored: bool = False) -> CampaignConfig:
+def parse_config(text: str, *, stored: bool = False, defer_kernels: bool = False) -> CampaignConfig:
     """Validate TOML text as a campaign configuration; ``text`` stays its record (``cfg.text``).
 
     ``stored=True`` reads the record of an existing campaign store: earlier
     gpff versions accepted and ignored keys of another kind in [machine] and
     [model] (``bandwidth_hz`` on a beam model, ``noise_std`` on a
     file-exchange machine), so such keys are dropped instead of refused. Every
-    other check stays.
+    other check stays. ``defer_kernels=True`` checks the [gp] kernel tables'
+    shape only, not the kernels they build (which imports scikit-learn): for a
+    stored record whose GPs a command may not need; the full parse must follow
+    before the kernels are used (:class:`gpff.campaign.engine.Campaign` does).
     """
     if len(text) > MAX_CONFIG_BYTES:
         raise ConfigError(f"the configuration is longer than {MAX_CONFIG_BYTES:,} characters, the most it may be")
@@ -158,7 +161,7 @@ def parse_config(text: str, *, stored: bool = False) -> CampaignConfig:
             f"the configuration nests tables or lists more than {MAX_NESTING} levels deep, the most a campaign "
             "file may nest"
         )
-    cfg = CampaignConfig.model_validate(data, context={"stored": stored})
+    cfg = CampaignConfig.model_validate(data, context={"stored": stored, "defer_kernels": defer_kernels})
     cfg._text = text
     return cfg
 

@@ -80,11 +80,10 @@ def _initial_indices(campaign: Campaign) -> list[int]:
 
 def _a_priori(campaign: Campaign, step: int) -> DecisionRecord:
     """Step ``step`` of the a-priori MI design over the prior GPs (all picks computed, one returned)."""
-    from gpff.campaign import factory
     from gpff.design import a_priori_design
 
     cfg = campaign.config
-    model = factory.build_parameter_model(cfg.gp, cfg.domain, cfg.seed, optimize=False)
+    model = campaign._prior_model()
     initial = _initial_indices(campaign)
     n_new = cfg.stop.n_positions - len(initial)
     plan = a_priori_design(model, campaign.candidates, n_new, initial, list(cfg.design.parameters))

@@ -84,6 +84,7 @@ class Campaign(_Trials):
     def __init__(self, config: CampaignConfig, store: Store, directory: Path) -> None:
         self._config: CampaignConfig | None = config
         self._stored_text: str | None = None  # open(): the configuration is parsed from it when first needed
+        self._kernels_checked = False
         self._keeps_status = False  # whether the status may be kept in the store (config = the stored one)
         self.store = store
         self.directory = directory
@@ -141,18 +142,32 @@ class Campaign(_Trials):
 
     @property
     def config(self) -> CampaignConfig:
-        """The configuration (of an opened campaign: parsed from the store, and validated, on first use)."""
-        if self._config is None:
-            from gpff.campaign.config import ConfigError, parse_config
+        """The configuration (of an opened campaign: parsed from the store, and validated, on first use).
 
-            try:
-                self._config = parse_config(self._stored_text or "", stored=True)
-            except (ConfigError, ValueError) as exc:  # the record, not the user's file: say so
-                raise StoreError(
-                    f"the stored configuration in {self.store.path} is damaged (table meta, key 'config'): "
-                    f"{' '.join(str(exc).split())[:300]}; restore the store from a backup"
-                ) from None
+        An opened campaign's kernels are validated when its GPs are first used
+        (:meth:`check_kernels`): building them imports scikit-learn, which a command that
+        records estimates only does not need.
+        """
+        if self._config is None:
+            self._config = self._parse_stored(defer_kernels=True)
         return self._config
+
+    def check_kernels(self) -> None:
+        """Validate the stored configuration in full, kernels included (once; a no-op for a new campaign)."""
+        if self._stored_text is not None and not self._kernels_checked:
+            self._parse_stored(defer_kernels=False)
+            self._kernels_checked = True
+
+    def _parse_stored(self, defer_kernels: bool) -> CampaignConfig:
+        from gpff.campaign.config import ConfigError, parse_config
+
+        try:
+            return parse_config(self._stored_text or "", stored=True, defer_kernels=defer_kernels)
+        except (ConfigError, ValueError) as exc:  # the record, not the user's file: say so
+            raise StoreError(
+                f"the stored configuration in {self.store.path} is damaged (table meta, key 'config'): "
+                f"{' '.join(str(exc).split())[:300]}; restore the store from a backup"
+            ) from None
 
     def close(self) -> None:
         """Close the store."""
@@ -203,6 +218,7 @@ class Campaign(_Trials):
         """The GPs with the configured hyperparameters, no data."""
         from gpff.campaign import factory
 
+        self.check_kernels()
         cfg = self.config
         return factory.build_parameter_model(cfg.gp, cfg.domain, cfg.seed, optimize=False)
 
@@ -336,6 +352,7 @@ class Campaign(_Trials):
         """:meth:`parameter_model`'s fit on the current data (no cache)."""
         from gpff.campaign import factory
 
+        self.check_kernels()
         gp = self.config.gp
         stats = self.gp_statistics()
         if stats is None:

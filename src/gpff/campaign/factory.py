@@ -24,14 +24,13 @@ from gpff.campaign.config import (
     ReferenceConfig,
     grid_counts,
 )
-from gpff.campaign.kernel_spec import build_kernel
 from gpff.campaign.schema_sections import grid_axis
-from gpff.gp import ParameterModel
 from gpff.machines.base import Machine
 from gpff.machines.registry import MachineContext, beam_from_fields, machine_kind, model_kind
 from gpff.trajectory import Profile, fifth_order, fourth_order
 
 if TYPE_CHECKING:  # pragma: no cover
+    from gpff.gp import ParameterModel  # imported when first needed: scikit-learn and scipy with it
     from gpff.loop import ClosedLoop  # imported when first needed: python-control (and matplotlib) with it
 
 __all__ = [
@@ -120,6 +119,9 @@ def candidate_grid(cfg: DomainConfig) -> NDArray[np.float64]:
 
 def build_parameter_model(cfg: GPConfig, domain: DomainConfig, seed: int, *, optimize: bool) -> ParameterModel:
     """Independent GPs per parameter; hyperparameters fitted only when ``optimize``."""
+    from gpff.campaign.kernel_spec import build_kernel
+    from gpff.gp import ParameterModel
+
     kernels = [build_kernel(spec) for spec in cfg.kernels]
     return ParameterModel(
         kernels if len(kernels) > 1 else kernels[0],

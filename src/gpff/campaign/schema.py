@@ -28,7 +28,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import PrivateAttr, model_validator
+from pydantic import PrivateAttr, ValidationInfo, model_validator
 
 from gpff.campaign.schema_base import TOP_LEVEL_TABLES, KindOf, Section, dumps_toml, fail, key_field
 from gpff.campaign.schema_sections import (
@@ -111,11 +111,11 @@ class CampaignConfig(Section):
             )
 
     @model_validator(mode="after")
-    def _tables_agree(self) -> CampaignConfig:
+    def _tables_agree(self, info: ValidationInfo) -> CampaignConfig:
         self._check_basis()
         self.machine.check_campaign(self)
         self.model.check_campaign(self)
-        self._check_gp()
+        self._check_gp(kernels=not (info.context or {}).get("defer_kernels"))
         self._check_design()
         return self
 
@@ -146,7 +146,8 @@ class CampaignConfig(Section):
                         f"index below {n_axes}",
                     )
 
-    def _check_gp(self) -> None:
+    def _check_gp(self, kernels: bool = True) -> None:
+        """The [gp] lists agree with the basis; with ``kernels``, the kernels' axes and centres with the domain."""
         n = self.basis.n_parameters
         gp = self.gp
         if len(gp.kernels) not in (1, n):
@@ -161,6 +162,8 @@ class CampaignConfig(Section):
             )
         if isinstance(gp.mean, tuple) and len(gp.mean) not in (1, n):
             fail(("gp", "mean"), f"must be one mean or a list of {n} (one per parameter), got {len(gp.mean)}")
+        if not kernels:
+            return
         from gpff.campaign.kernel_spec import symmetry_centers
 
         dom = self.domain

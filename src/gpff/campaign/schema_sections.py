@@ -18,6 +18,7 @@ from pydantic import (
     PlainSerializer,
     PlainValidator,
     StrictBool,
+    ValidationInfo,
     WithJsonSchema,
     model_validator,
 )
@@ -210,16 +211,17 @@ def _kernel_depth(spec: Any) -> int:
     return deepest
 
 
-def _kernel_spec(spec: Any) -> dict[str, Any]:
-    from gpff.campaign.kernel_spec import build_kernel
-
+def _kernel_spec(spec: Any, info: ValidationInfo) -> dict[str, Any]:
     if _kernel_depth(spec) > MAX_KERNEL_DEPTH:
         raise ValueError(
             f"nests kernel tables (base, terms) more than {MAX_KERNEL_DEPTH} deep; a campaign kernel nests at "
             f"most {MAX_KERNEL_DEPTH} (e.g. a sum of products of reflective kernels is 4)"
         )
     spec = _lists(spec)
-    build_kernel(spec)  # ValueError: the message names the kernel key
+    if not (info.context or {}).get("defer_kernels"):
+        from gpff.campaign.kernel_spec import build_kernel
+
+        build_kernel(spec)  # ValueError: the message names the kernel key
     return dict(spec)
 
 

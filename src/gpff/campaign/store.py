@@ -16,7 +16,10 @@ Schema 4 added an indexed key of every estimate row (column ``row_key`` of
 ``estimates``) and the per-position statistics of the GP data (table
 ``position_statistics``, :mod:`gpff.campaign.store_stats`), kept in the
 transaction of every append and withdrawal; the upgrade computes both from the
-rows, in the transaction of the first append or unappend.
+rows, in the transaction of the first append or unappend. Schema 5 keeps those statistics as exact
+integer sums (column ``exact``, :mod:`gpff.campaign.exact_sums`), so that a withdrawal subtracts its
+estimates; a schema-4 store is read as it is and upgraded by its next estimate (its statistics computed
+again from the rows).
 
 A store can be opened read-only (:meth:`Store.open` with ``readonly=True``: an
 SQLite ``mode=ro`` connection, or ``immutable=1`` where not even a reader's
@@ -248,6 +251,8 @@ class Store(_RowReader, _History, _Statistics):
                 return
             if not records:
                 return
+            if not self._has_exact_sums():  # schema 4: its statistics are made exact before they change
+                self._upgrade()
             keys = row_keys([r.position for r in records], [np.ravel(r.theta) for r in records])
             texts: dict[bytes, str] = {}  # operation repeats few positions: each one's text once
             rows = []
@@ -281,8 +286,11 @@ class Store(_RowReader, _History, _Statistics):
         if current >= SCHEMA_VERSION:
             return
         for version in range(current, SCHEMA_VERSION):
-            if version == 3:  # adds a column and fills it and a table from the rows
+            if version == 3:  # adds a column and fills it, and a table
                 self._upgrade_to_4()
+                continue
+            if version == 4:  # adds a column and fills the statistics from the rows
+                self._upgrade_to_5()
                 continue
             for stmt in filter(str.strip, _UPGRADES[version].split(";")):
                 self._db.execute(stmt)

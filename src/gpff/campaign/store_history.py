@@ -65,29 +65,29 @@ class _History:
         rows = self._db.execute(f"SELECT {', '.join(cols)} FROM withdrawals ORDER BY id").fetchall()
         return [dict(zip(cols, r)) for r in rows]
 
-    def appended_files(self) -> list[tuple[str, str, int, list[int]]]:
-        """Every appended file, in the order appended: (sha256, name, n_estimates, ids of its estimate rows).
-
-        An append records its estimates and then its file in one transaction, so
-        the k-th file named N owns the k-th block of n_estimates rows of source N
-        (rows of step NULL, by id).
-        """
+    def appended_files(self) -> list[tuple[str, str, int]]:
+        """Every appended file, in the order appended: (sha256, name, n_estimates)."""
         if self._stored_version() < 2:
             return []
-        files = self._db.execute("SELECT sha256, name, n_estimates FROM appended_files ORDER BY rowid").fetchall()
-        taken: dict[str, int] = {}
-        out = []
-        for sha, name, n in files:
-            ids = [
-                int(r[0])
-                for r in self._db.execute(
+        rows = self._db.execute("SELECT sha256, name, n_estimates FROM appended_files ORDER BY rowid").fetchall()
+        return [(str(sha), str(name), int(n)) for sha, name, n in rows]
+
+    def appended_file_ids(self, sha256: str) -> list[int]:
+        """Ids of the estimate rows of the appended file ``sha256`` (empty if there is none).
+
+        An append records its estimates and then its file in one transaction, so the k-th file named N
+        owns the k-th block of n_estimates rows of source N (rows of step NULL, by id).
+        """
+        offset, mine = 0, self.appended_file(sha256)
+        for sha, name, n in self.appended_files():
+            if sha == sha256:
+                rows = self._db.execute(
                     "SELECT id FROM estimates WHERE step IS NULL AND source = ? ORDER BY id LIMIT ? OFFSET ?",
-                    (name, int(n), taken.get(name, 0)),
+                    (name, n, offset),
                 )
-            ]
-            taken[name] = taken.get(name, 0) + int(n)
-            out.append((str(sha), str(name), int(n), ids))
-        return out
+                return [int(r[0]) for r in rows]
+            offset += n if name == mine else 0
+        return []
 
     def withdrawn_ids(self) -> set[int]:
         """Ids of the estimate rows taken back."""

@@ -14,7 +14,7 @@ from gpff.campaign.store_rows import StoreError
 
 __all__ = ["SCHEMA_VERSION"]
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 
 #: Statements that take a store from schema k to k + 1 (part of every new store too).
 _UPGRADES = {
@@ -45,11 +45,16 @@ CREATE INDEX IF NOT EXISTS estimates_row_key ON estimates(row_key);
 CREATE TABLE IF NOT EXISTS position_statistics (
     position BLOB PRIMARY KEY,           -- d float64, little-endian (-0.0 as 0.0), m: one distinct position
     count INTEGER NOT NULL,              -- estimates at it (withdrawn ones left out)
-    sums BLOB NOT NULL,                  -- (nθ,) Σ θ, added in the order of the estimate ids
-    sum_squares BLOB NOT NULL,           -- (nθ,) Σ (θ − mean)², updated row by row (Welford) in that order
+    sums BLOB NOT NULL,                  -- (nθ,) Σ θ (schema 5: the exact sum, rounded once)
+    sum_squares BLOB NOT NULL,           -- (nθ,) Σ (θ − mean)² (schema 5: from the exact sums, rounded once)
     minimum BLOB NOT NULL,               -- (nθ,) smallest θ
     maximum BLOB NOT NULL                -- (nθ,) largest θ
 );
+""",
+    # JSON {"s": [...], "q": [...]}: S = Σ θ·2^1074 and Q = Σ (θ·2^1074)², exact integers in hex (no SQL
+    # comment here: SQLite copies an added column's text, comment included, into the table's CREATE statement)
+    4: """
+ALTER TABLE position_statistics ADD COLUMN exact TEXT
 """,
 }
 
@@ -102,6 +107,8 @@ CREATE TABLE requests (
     + _ROW_KEY_COLUMN
     + ";\n"
     + _UPGRADES[3]
+    + _UPGRADES[4]
+    + ";\n"
 )
 
 #: The cache of derived values (see the module docstring); not part of the record, so no schema version.

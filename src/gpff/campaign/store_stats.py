@@ -1,4 +1,4 @@
-"""Row keys and per-position statistics of a campaign store (schema 4): what an append looks up, what a fit reads.
+"""Row keys and per-position statistics of a campaign store (schemas 4 and 5): what an append looks up, what a fit reads.
 
 Two things make a store of 10⁶ estimates as quick to extend and to fit as one of a hundred:
 
@@ -7,11 +7,14 @@ Two things make a store of 10⁶ estimates as quick to extend and to fit as one 
   new file's keys and decodes only the stored rows that match (a match is confirmed bit for bit);
 - table ``position_statistics`` holds, per distinct position (bit-equal float64, -0.0 counted as 0.0),
   the number of estimates, Σθ, the within-position sum of squares Σ(θ − mean)² and the extremes of θ,
-  over the estimates that are GP data (withdrawn ones left out). It is updated in the transaction of
-  every append and withdrawal, row by row in the order of the estimate ids (Σθ by plain addition,
-  the sum of squares by Welford's update), so it is a function of the rows alone: ``gpff campaign
-  check`` recomputes it and compares bit for bit. These are the sufficient statistics of the GPs'
-  repeated-measurement likelihood (docs/method.md, 'GP interpolation'); a fit reads n_u rows, not N.
+  over the estimates that are GP data (withdrawn ones left out). Schema 5 keeps Σθ and Σθ² as exact
+  integers (:mod:`gpff.campaign.exact_sums`) and the floats rounded once from them: an append adds its
+  rows, a withdrawal subtracts its rows (no position is recomputed from all its estimates, unless an
+  extreme was taken away), both in their transaction, and the result depends on which estimates are
+  data, not on their order: ``gpff campaign check`` recomputes it and compares bit for bit. These are
+  the sufficient statistics of the GPs' repeated-measurement likelihood (docs/method.md, 'GP
+  interpolation'); a fit reads n_u rows, not N. (Schema 4 accumulated the floats row by row in the
+  order of the ids; such a store is read as it is and made exact by its next estimate.)
 
 A store of an earlier schema has neither; it is read as it is and upgraded (keys computed, table
 filled from its rows) in the transaction of its first append or unappend. Mixed into
@@ -29,7 +32,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gpff.campaign.blobs import encode_array
+from gpff.campaign.exact_sums import Accumulator, accumulate, decode_exact, position_key
+from gpff.campaign.store_rows import _pos_json
 
 __all__ = ["PositionStatistics", "accumulate", "position_key", "row_key", "row_keys"]
 
@@ -58,11 +62,6 @@ def row_keys(positions: ArrayLike, thetas: ArrayLike) -> list[int]:
     return [
         int.from_bytes(sha(data[i : i + width]).digest()[:8], "little", signed=True) for i in range(0, n * width, width)
     ]
-
-
-def position_key(position: ArrayLike) -> bytes:
-    """The bytes naming a distinct position (d float64, little-endian; -0.0 as 0.0, as ``numpy.unique`` merges them)."""
-    return (np.asarray(position, dtype="<f8").ravel() + 0.0).astype("<f8").tobytes()
 
 
 @dataclass(frozen=True)
@@ -101,84 +100,6 @@ class PositionStatistics:
         return self.sums / self.counts[:, None]
 
 
-class _Accumulator:
-    """Running statistics of a set of positions (arrays indexed by slot), updated row by row."""
-
-    def __init__(self, k: int) -> None:
-        self.k = k
-        self.slots: dict[bytes, int] = {}
-        self.counts = np.zeros(0, dtype=np.int64)
-        self.sums = np.zeros((0, k))
-        self.m2 = np.zeros((0, k))
-        self.lo = np.zeros((0, k))
-        self.hi = np.zeros((0, k))
-
-    def _grow(self, keys: Iterable[bytes]) -> None:
-        new = [key for key in dict.fromkeys(keys) if key not in self.slots]
-        if not new:
-            return
-        for key in new:
-            self.slots[key] = len(self.slots)
-        n = len(new)
-        self.counts = np.concatenate([self.counts, np.zeros(n, dtype=np.int64)])
-        self.sums = np.vstack([self.sums, np.zeros((n, self.k))])
-        self.m2 = np.vstack([self.m2, np.zeros((n, self.k))])
-        self.lo = np.vstack([self.lo, np.full((n, self.k), np.inf)])
-        self.hi = np.vstack([self.hi, np.full((n, self.k), -np.inf)])
-
-    def seed(self, key: bytes, count: int, sums: NDArray, m2: NDArray, lo: NDArray, hi: NDArray) -> None:
-        """Start a position from stored statistics."""
-        self._grow([key])
-        s = self.slots[key]
-        self.counts[s], self.sums[s], self.m2[s], self.lo[s], self.hi[s] = count, sums, m2, lo, hi
-
-    def add(self, keys: Sequence[bytes], thetas: NDArray[np.float64]) -> None:
-        """Add rows (in order) at positions ``keys``: the result equals adding them one at a time."""
-        if not len(keys):
-            return
-        self._grow(keys)
-        idx = np.array([self.slots[key] for key in keys], dtype=np.int64)
-        y = np.asarray(thetas, dtype=float).reshape(len(keys), self.k)
-        # rank of each row among the batch's rows at its position: rows of one rank are at distinct positions,
-        # so each rank is one vectorised update, and ranks are applied in order (= row order per position)
-        order = np.argsort(idx, kind="stable")
-        sorted_idx = idx[order]
-        starts = np.r_[0, np.flatnonzero(np.diff(sorted_idx)) + 1]
-        group_start = np.repeat(starts, np.diff(np.r_[starts, idx.size]))
-        rank = np.empty(idx.size, dtype=np.int64)
-        rank[order] = np.arange(idx.size) - group_start
-        by_rank = np.argsort(rank, kind="stable")
-        bounds = np.r_[0, np.cumsum(np.bincount(rank))]
-        for r in range(bounds.size - 1):
-            rows = by_rank[bounds[r] : bounds[r + 1]]
-            s, v = idx[rows], y[rows]
-            n = self.counts[s].astype(float)[:, None]
-            delta = v - self.sums[s] / np.maximum(n, 1.0)
-            self.sums[s] = self.sums[s] + v
-            self.counts[s] += 1
-            self.m2[s] = self.m2[s] + delta * (v - self.sums[s] / (n + 1.0))
-            self.lo[s] = np.minimum(self.lo[s], v)
-            self.hi[s] = np.maximum(self.hi[s], v)
-
-    def rows(self) -> list[tuple[Any, ...]]:
-        """The table rows of positions that hold estimates."""
-        return [
-            (key, int(self.counts[s]), *(encode_array(a[s]) for a in (self.sums, self.m2, self.lo, self.hi)))
-            for key, s in self.slots.items()
-            if self.counts[s] > 0
-        ]
-
-
-def accumulate(positions: ArrayLike, thetas: ArrayLike) -> dict[bytes, tuple[int, NDArray, NDArray, NDArray, NDArray]]:
-    """Statistics of rows (in order), as the store keeps them: position key → (count, Σθ, Σ(θ−mean)², min, max)."""
-    y = np.asarray(thetas, dtype=float)
-    y = y.reshape(y.shape[0], -1)
-    x = np.asarray(positions, dtype=float).reshape(y.shape[0], -1)
-    acc = _Accumulator(y.shape[1])
-    acc.add([position_key(p) for p in x], y)
-    return {key: (int(acc.counts[s]), acc.sums[s], acc.m2[s], acc.lo[s], acc.hi[s]) for key, s in acc.slots.items()}
-
-
 class _Statistics:
     """Row keys and position statistics of a store (mixed into the Store, whose connection and reader it uses)."""
 
@@ -196,63 +117,119 @@ class _Statistics:
         def _damaged(self, where: str, problem: str) -> Exception: ...
 
     def _has_statistics(self) -> bool:
+        """True if the store keeps per-position statistics (schema 4 on; schema 5 keeps them exactly)."""
         return self._stored_version() >= 4
 
-    # -- writing (inside the caller's transaction) ---------------------------------------------------
+    def _has_exact_sums(self) -> bool:
+        return self._stored_version() >= 5
+
+    # -- writing (inside the caller's transaction; a store of schema 5) -------------------------------
+    def _write_statistics(self, acc: Accumulator, dropped: Iterable[bytes] = ()) -> None:
+        self._db.executemany("DELETE FROM position_statistics WHERE position = ?", [(k,) for k in dropped])
+        self._db.executemany("INSERT OR REPLACE INTO position_statistics VALUES (?, ?, ?, ?, ?, ?, ?)", acc.rows())
+
+    def _seeded(self, keys: Iterable[bytes], k: int) -> Accumulator:
+        """An accumulator holding the stored statistics of the positions ``keys``."""
+        acc = Accumulator(k)
+        for key, count, _sums, _m2, lo, hi, exact in self._stored_statistics(dict.fromkeys(keys)):
+            if exact is None:  # pragma: no cover  (writers upgrade a schema-4 store first)
+                raise self._damaged("table position_statistics", "no exact sums in a store of schema 5")
+            s, q = exact
+            acc.seed(key, count, s, q, lo, hi)
+        return acc
+
     def _update_statistics(self, positions: Sequence[NDArray], thetas: Sequence[NDArray]) -> None:
-        """Add estimate rows just inserted (in id order) to table position_statistics."""
+        """Add estimate rows just inserted to table position_statistics."""
         if not len(positions):
             return
         keys = [position_key(p) for p in positions]
-        acc = _Accumulator(int(np.asarray(thetas[0]).size))
-        for key, *stats in self._stored_statistics(dict.fromkeys(keys)):
-            acc.seed(key, *stats)
+        k = int(np.asarray(thetas[0]).size)
+        acc = self._seeded(keys, k)
         acc.add(keys, np.array([np.asarray(t, dtype=float).ravel() for t in thetas]))
-        self._db.executemany("INSERT OR REPLACE INTO position_statistics VALUES (?, ?, ?, ?, ?, ?)", acc.rows())
+        self._write_statistics(acc)
 
-    def _rebuild_statistics(self, only: set[bytes] | None = None) -> None:
-        """Compute the statistics of the positions ``only`` (None: all) again from their estimates that are GP data."""
-        texts: dict[str, bytes] = {}
-        wanted: list[int] = []
-        for i, p in self._db.execute(
-            "SELECT id, position FROM estimates WHERE id NOT IN (SELECT estimate_id FROM withdrawn_estimates) "
-            "ORDER BY id"
-        ):
-            if p not in texts:
-                texts[p] = position_key(self._position(p, f"table estimates, id {i!r}"))
-            if only is None or texts[p] in only:
-                wanted.append(int(i))
-        keys, thetas = [], []
-        for chunk in _chunks(wanted):
+    def _rows_at(self, counts: dict[bytes, int]) -> tuple[list[bytes], list[NDArray]]:
+        """The GP-data estimates (position keys, θ) at the positions of ``counts`` (key → how many there are).
+
+        Found by the texts gpff writes for these positions (``-0.0`` and ``0.0`` both); should the rows
+        found not be as many as ``counts`` says (a store whose texts were written otherwise), by the
+        texts of every distinct position stored.
+        """
+        texts = {_pos_json(t): key for key in counts for t in _signed_zeros(np.frombuffer(key, dtype="<f8"))}
+        found, thetas = self._rows_by_text(texts)
+        if all(found.count(key) == n for key, n in counts.items()):
+            return found, thetas
+        every = {
+            text: position_key(self._position(text, "table estimates"))
+            for (text,) in self._db.execute("SELECT DISTINCT position FROM estimates")
+        }
+        return self._rows_by_text({t: k for t, k in every.items() if k in counts})
+
+    def _rows_by_text(self, texts: dict[str, bytes]) -> tuple[list[bytes], list[NDArray]]:
+        found, thetas = [], []
+        items = list(texts)
+        for chunk in _chunks(items):
             marks = ",".join("?" * len(chunk))
             for i, p, t in self._db.execute(
-                f"SELECT id, position, theta FROM estimates WHERE id IN ({marks}) ORDER BY id", chunk
+                f"SELECT id, position, theta FROM estimates WHERE position IN ({marks}) "
+                "AND id NOT IN (SELECT estimate_id FROM withdrawn_estimates)",
+                chunk,
             ):
-                keys.append(texts[p])
+                found.append(texts[p])
                 thetas.append(self._array(t, "estimates", f"table estimates, id {i!r}", 1))
-        if only is None:
-            self._db.execute("DELETE FROM position_statistics")
-        else:
-            self._db.executemany("DELETE FROM position_statistics WHERE position = ?", [(k,) for k in only])
+        return found, thetas
+
+    def _rebuild_statistics(self) -> None:
+        """Compute table position_statistics again from all estimates that are GP data."""
+        keys, thetas = [], []
+        for i, p, t in self._db.execute(
+            "SELECT id, position, theta FROM estimates WHERE id NOT IN (SELECT estimate_id FROM withdrawn_estimates)"
+        ):
+            where = f"table estimates, id {i!r}"
+            keys.append(position_key(self._position(p, where)))
+            thetas.append(self._array(t, "estimates", where, 1))
+        self._db.execute("DELETE FROM position_statistics")
         if keys:
-            acc = _Accumulator(thetas[0].size)
+            acc = Accumulator(thetas[0].size)
             acc.add(keys, np.array(thetas))
-            self._db.executemany("INSERT INTO position_statistics VALUES (?, ?, ?, ?, ?, ?)", acc.rows())
+            self._write_statistics(acc)
 
     def _withdraw_statistics(self, ids: list[int]) -> None:
-        """Estimates ``ids`` were withdrawn: compute the statistics of their positions again."""
+        """Estimates ``ids`` were withdrawn: subtract them from their positions' exact sums.
+
+        A position whose minimum or maximum was taken away has it found again from its remaining
+        estimates (one pass over the rows' positions, decoding that position's estimates only).
+        """
         if not self._has_statistics():
             return
-        affected: set[bytes] = set()
+        keys, thetas = [], []
         for chunk in _chunks([int(i) for i in ids]):
             marks = ",".join("?" * len(chunk))
-            for i, p in self._db.execute(f"SELECT id, position FROM estimates WHERE id IN ({marks})", chunk):
-                affected.add(position_key(self._position(p, f"table estimates, id {i!r}")))
-        if affected:
-            self._rebuild_statistics(affected)
+            for i, p, t in self._db.execute(f"SELECT id, position, theta FROM estimates WHERE id IN ({marks})", chunk):
+                where = f"table estimates, id {i!r}"
+                keys.append(position_key(self._position(p, where)))
+                thetas.append(self._array(t, "estimates", where, 1))
+        if not keys:
+            return
+        acc = self._seeded(keys, thetas[0].size)
+        before = set(acc.positions)
+        try:
+            again = acc.subtract(keys, np.array(thetas))
+        except ValueError as exc:
+            raise self._damaged("table position_statistics", f"{exc}; see 'gpff campaign check'") from None
+        if again:  # the withdrawn rows are marked already: the rows found are what remains
+            found, rest = self._rows_at({key: acc.positions[key].count for key in again})
+            for key in again:
+                remaining = [t for f, t in zip(found, rest) if f == key]
+                if len(remaining) != acc.positions[key].count:
+                    where = f"table position_statistics, position {np.frombuffer(key, dtype='<f8').tolist()} m"
+                    raise self._damaged(where, f"counts {acc.positions[key].count} estimates, found {len(remaining)}")
+                acc.set_extremes(key, remaining)
+        self._write_statistics(acc, dropped=before - set(acc.positions))
 
     def _upgrade_to_4(self) -> None:
-        """Schema 3 → 4: the row_key column (if missing), its index, table position_statistics, both filled."""
+        """Schema 3 → 4: the row_key column (if missing) and its index, table position_statistics (filled by the
+        upgrade to schema 5, which follows)."""
         from gpff.campaign.store_schema import _ROW_KEY_COLUMN, _UPGRADES
 
         columns = [c[1] for c in self._db.execute("PRAGMA table_info(estimates)")]
@@ -260,8 +237,17 @@ class _Statistics:
             self._db.execute(_ROW_KEY_COLUMN)
         for stmt in filter(str.strip, _UPGRADES[3].split(";")):
             self._db.execute(stmt)
+
+    def _upgrade_to_5(self) -> None:
+        """Schema 4 → 5: the exact sums (column ``exact``), the statistics computed again from the rows, and the
+        row key of every row that has none."""
+        from gpff.campaign.store_schema import _UPGRADES
+
+        columns = [c[1] for c in self._db.execute("PRAGMA table_info(position_statistics)")]
+        if "exact" not in columns:
+            self._db.execute(_UPGRADES[4])
         updates = []
-        for i, p, t in self._db.execute("SELECT id, position, theta FROM estimates ORDER BY id").fetchall():
+        for i, p, t in self._db.execute("SELECT id, position, theta FROM estimates WHERE row_key IS NULL").fetchall():
             where = f"table estimates, id {i!r}"
             updates.append((row_key(self._position(p, where), self._array(t, "estimates", where, 1)), i))
         self._db.executemany("UPDATE estimates SET row_key = ? WHERE id = ?", updates)
@@ -269,15 +255,18 @@ class _Statistics:
 
     # -- reading ------------------------------------------------------------------------------------
     def _stored_statistics(self, keys: Iterable[bytes] | None = None) -> list[tuple[Any, ...]]:
-        """Rows of table position_statistics (of ``keys``, or all), decoded and checked."""
-        sql = "SELECT position, count, sums, sum_squares, minimum, maximum FROM position_statistics"
+        """Rows of table position_statistics (of ``keys``, or all), decoded and checked: (position key, count,
+        Σθ, Σ(θ − mean)², min, max, exact sums (S, Q) or None in a store of schema 4)."""
+        exact = self._has_exact_sums()
+        sql = "SELECT position, count, sums, sum_squares, minimum, maximum" + (", exact" if exact else ", NULL")
+        sql += " FROM position_statistics"
         batches = [(sql + " ORDER BY position", ())] if keys is None else []
         if keys is not None:
             for chunk in _chunks(list(keys)):
                 batches.append((sql + f" WHERE position IN ({','.join('?' * len(chunk))})", tuple(chunk)))
         out = []
         for query, args in batches:
-            for key, n, *blobs in self._db.execute(query, args):
+            for key, n, *blobs, text in self._db.execute(query, args):
                 where = "table position_statistics, position " + (
                     key.hex()[:32] if isinstance(key, bytes) else repr(key)[:32]
                 )
@@ -286,7 +275,14 @@ class _Statistics:
                 count = self._int(n, where)
                 if count < 1:
                     raise self._damaged(where, f"a count of {count} estimates")
-                out.append((key, count, *(self._array(b, "position_statistics", where, 1) for b in blobs)))
+                arrays = [self._array(b, "position_statistics", where, 1) for b in blobs]
+                sums = None
+                if exact:
+                    try:
+                        sums = decode_exact(text, arrays[0].size)
+                    except ValueError as exc:
+                        raise self._damaged(where, str(exc)) from None
+                out.append((key, count, *arrays, sums))
         return out
 
     def gp_data_count(self) -> int:
@@ -333,6 +329,14 @@ class _Statistics:
                 chunk,
             ).fetchall()
         return out
+
+
+def _signed_zeros(position: NDArray[np.float64]) -> list[tuple[float, ...]]:
+    """The position with each coordinate 0.0 also as -0.0 (one distinct position, two texts)."""
+    out: list[tuple[float, ...]] = [()]
+    for x in position.tolist():
+        out = [(*o, v) for o in out for v in ((0.0, -0.0) if x == 0.0 else (x,))]
+    return out
 
 
 def _chunks(items: list[Any]) -> list[list[Any]]:

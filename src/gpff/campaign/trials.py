@@ -190,7 +190,7 @@ class _Trials:
         data, which the GP squares: it must be zero or within [MIN_ABS_ESTIMATE, MAX_ABS_ESTIMATE].
         """
         from gpff.campaign.appended import MIN_ABS_ESTIMATE
-        from gpff.gp import MAX_ABS_ESTIMATE
+        from gpff.validation import MAX_ABS_ESTIMATE
 
         mag = np.abs(theta)
         bad = np.flatnonzero(~np.isfinite(theta) | (mag > MAX_ABS_ESTIMATE) | ((mag > 0) & (mag < MIN_ABS_ESTIMATE)))

@@ -22,10 +22,10 @@ parameter's own unit; variances and covariances in that unit squared.
 from __future__ import annotations
 
 from gpff.gp._bounds import AutoBounds
-from gpff.gp._checks import MAX_ABS_ESTIMATE
 from gpff.gp._data import RepeatedMeasurements, aggregate
 from gpff.gp._likelihood import log_marginal_likelihood
 from gpff.gp._parameter_model import ParameterModel
+from gpff.validation import MAX_ABS_ESTIMATE
 
 __all__ = [
     "AutoBounds",

@@ -10,16 +10,10 @@ from typing import Any, Literal, TypeAlias
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gpff.validation import finite_array
+from gpff.validation import MAX_ABS_ESTIMATE, finite_array
 
 MeanSpec: TypeAlias = Literal["zero", "constant"] | float
 NoiseBounds: TypeAlias = Literal["auto", "fixed"] | tuple[float, float]
-
-#: Largest |estimate| a parameter model takes, in the parameter's unit. The fit squares the
-#: estimates (data scale v = mean(y²)), widens v by up to 10² for the signal-variance bounds and
-#: sums over the data: (1e100)² · 10² · 10⁵ data = 1e207, a hundred decades below the float64
-#: overflow at 1.8e308, while 1e155 squared already overflows.
-MAX_ABS_ESTIMATE = 1e100
 
 
 def _check_range(value: object, name: str) -> tuple[float, float]:

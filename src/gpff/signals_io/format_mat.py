@@ -13,7 +13,6 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-import scipy.io
 
 from gpff.signals_io.datatypes import MAX_FILE_BYTES, SignalFileError
 from gpff.signals_io.fields import SignalFields, check_file_size
@@ -27,6 +26,8 @@ def encode_mat(fields: Mapping[str, object]) -> bytes:
     buf = io.BytesIO()
     # numbers as doubles (MATLAB integer classes are awkward), vectors as columns
     mat = {k: (v if isinstance(v, str) else np.asarray(v, dtype=float)) for k, v in fields.items()}
+    import scipy.io  # here: a process reading .csv or .npz files does not import it (0.2 s)
+
     scipy.io.savemat(buf, mat, format="5", oned_as="column")
     return buf.getvalue()
 
@@ -41,6 +42,8 @@ def load_mat_fields(path: Path, max_bytes: int = MAX_FILE_BYTES) -> SignalFields
         (default :data:`~gpff.signals_io.MAX_FILE_BYTES`) together.
     """
     check_file_size(path, max_bytes)
+    import scipy.io  # here: a process reading .csv or .npz files does not import it (0.2 s)
+
     try:
         claimed = sum(math.prod(shape) * _CLASS_BYTES.get(cls, 8) for _, shape, cls in scipy.io.whosmat(path))
         if claimed > max_bytes:
