@@ -20,6 +20,7 @@ Timed (wall time, one run each; the import floors best of 3), as a user meets th
 - ``gpff campaign append DIR FILE`` as a new process (it refits and keeps the status; its parts
   measured above and the import of gpff.gp printed beside it), then
   ``gpff campaign status DIR`` (new process, and in process) right after it;
+- ``gpff campaign append --no-refit DIR FILE`` (records only: no GP fit, no scikit-learn), new process;
 - unappend of a file of 10⁴ rows (``Campaign.unappend_file``), in process.
 
 Targets: append ≤ 2 s, refit ≤ 1 s, status ≤ 1 s (the stated targets of continuous learning, docs/operating.md); unappend ≤ 2 s (as append).
@@ -192,11 +193,19 @@ def main() -> None:
             t_status_after, _ = timed(c.status)
         line("status right after it, in process (Campaign.open + status)", t_status_after, 1.0)
 
+        fourth = estimates_file(folder / "fourth.npz", 10_003)
+        t_cli_record = process("campaign", "append", "--no-refit", directory, fourth)
+        line(
+            f"gpff campaign append --no-refit DIR FILE ({ROWS_PER_FILE} rows; records only), new process",
+            t_cli_record,
+            2.0,
+        )
+
         with Campaign.open(directory) as c:
             t_unappend, m = timed(lambda: c.unappend_file(second))
         line(f"unappend a file of {m} rows (Campaign.unappend_file), in process", t_unappend, 2.0)
         size = store_size(directory)
-        total = n0 + n + k + m
+        total = n0 + n + k + m + ROWS_PER_FILE
         print(f"store on disk at the end: {size / 2**20:.1f} MiB, {total} estimates ({m} withdrawn)")
         print(f"status: {len(status['hyperparameters']['parameters'])} GP(s), next position {status['next_position']}")
         print(f"load average at the end (1, 5, 15 min): {os.getloadavg()}")

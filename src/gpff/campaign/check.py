@@ -148,7 +148,7 @@ def check_campaign(campaign: Campaign) -> CheckReport:
                 problems.append(f"{where}: {name} is not finite")
     keyed = version >= 4
     withdrawn = guarded("table withdrawn_estimates", store.withdrawn_ids) or set()
-    gp_rows: list[tuple[Any, Any]] = []  # (position, θ) of the GP data, by id, for the position statistics
+    gp_rows: list[tuple[Any, Any, int]] = []  # (position, θ, id) of the GP data, for the position statistics
     for i, _s, p, th, _src, *key in db.execute(
         "SELECT id, step, position, theta, source" + (", row_key" if keyed else "") + " FROM estimates ORDER BY id"
     ):
@@ -161,7 +161,7 @@ def check_campaign(campaign: Campaign) -> CheckReport:
             if key[0] != row_key(position, theta):
                 problems.append(f"{where}: row_key {key[0]!r} is not the key of its position and θ")
             if i not in withdrawn:
-                gp_rows.append((position, theta))
+                gp_rows.append((position, theta, int(i)))
     if keyed:
         problems += _statistics_problems(store, gp_rows, guarded)
     for rid, _s, _t, _path, status in db.execute("SELECT * FROM requests"):
@@ -184,11 +184,11 @@ def check_campaign(campaign: Campaign) -> CheckReport:
     return CheckReport(str(store.path), tuple(problems), rows)
 
 
-def _statistics_problems(store: Any, rows: list[tuple[Any, Any]], guarded: Callable[..., Any]) -> list[str]:
-    """Differences between table position_statistics and the statistics of ``rows`` (position, θ), by id."""
-    if any(np.shape(p) != np.shape(rows[0][0]) or np.shape(t) != np.shape(rows[0][1]) for p, t in rows):
+def _statistics_problems(store: Any, rows: list[tuple[Any, Any, int]], guarded: Callable[..., Any]) -> list[str]:
+    """Differences between table position_statistics and the statistics of ``rows`` (position, θ, id)."""
+    if any(np.shape(p) != np.shape(rows[0][0]) or np.shape(t) != np.shape(rows[0][1]) for p, t, _ in rows):
         return []  # rows of mixed shapes are reported above
-    expected = accumulate([p for p, _ in rows], [t for _, t in rows]) if rows else {}
+    expected = accumulate([r[0] for r in rows], [r[1] for r in rows], [r[2] for r in rows]) if rows else {}
     stored = guarded("table position_statistics", store._stored_statistics)
     if stored is None:
         return []
@@ -208,8 +208,9 @@ def _statistics_problems(store: Any, rows: list[tuple[Any, Any]], guarded: Calla
 
 
 def _differing(stored: tuple[Any, ...], expected: tuple[Any, ...]) -> list[str]:
-    """Names of the statistics of one position that differ: all bit for bit, but a schema-4 store's Σθ and
-    Σ(θ − mean)², accumulated in floats row by row, to rounding (relative 1e-9 of their scale)."""
+    """Names of the statistics of one position that differ: all bit for bit (the kept extremes as a prefix of
+    those of the rows), but a schema-4 store's Σθ and Σ(θ − mean)², accumulated in floats row by row, to
+    rounding (relative 1e-9 of their scale)."""
     count, sums, m2, lo, hi, exact = stored
     e_count, e_sums, e_m2, e_lo, e_hi, e_exact = expected
     wrong = [
@@ -226,6 +227,12 @@ def _differing(stored: tuple[Any, ...], expected: tuple[Any, ...]) -> list[str]:
         ]
         return wrong + [n for n, ok in zip(("sums", "sum_squares"), close) if not ok]
     wrong += [n for n, a, b in (("sums", sums, e_sums), ("sum_squares", m2, e_m2)) if not np.array_equal(a, b)]
-    if tuple(exact) != decode_exact(e_exact, len(exact[0])):
+    s, q, low, high = exact
+    e_s, e_q, e_low, e_high = decode_exact(e_exact, len(s))
+    if (s, q) != (e_s, e_q):
         wrong.append("exact sums")
+    # kept extremes: withdrawals shorten them, so each is a prefix of the one computed from the rows
+    for name, kept, full in (("kept smallest", low, e_low), ("kept largest", high, e_high)):
+        if any(not k or k != f[: len(k)] for k, f in zip(kept, full)):
+            wrong.append(name)
     return wrong

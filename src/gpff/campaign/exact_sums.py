@@ -10,9 +10,11 @@ follow, each rounded once (correctly: Python's integer division rounds to neares
 Sums that are exact do not depend on the order of the rows, so an estimate withdrawn is subtracted (its
 position's statistics are not recomputed from every estimate at it), ``gpff campaign check`` recomputes
 them from the rows in any order and compares bit for bit, and a fit depends on which estimates are
-data, not on the order in which they came. The extremes of θ are kept too: an append takes the
-minimum and maximum; a withdrawal that takes away a value equal to an extreme has that extreme found
-again from the position's remaining estimates (the caller's job: :class:`Accumulator` names them).
+data, not on the order in which they came. The extremes of θ are kept too, as the
+:data:`EXTREMES_KEPT` smallest and largest θ of each parameter with their estimate row ids: a
+withdrawal removes its rows from them, and only a position whose every kept extreme at one end was
+taken away has them found again from its remaining estimates (the caller's job: :class:`Accumulator`
+names those positions).
 
 Why by hand: ``math.fsum`` rounds each sum, ``fractions.Fraction`` is about 30 times slower per row
 and NumPy has no exact summation; integer sums of the scaled values are exact and quick.
@@ -21,8 +23,9 @@ and NumPy has no exact summation; integer sums of the scaled values are exact an
 from __future__ import annotations
 
 import json
+import math
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -56,38 +59,101 @@ def exact_integers(values: ArrayLike) -> list[int]:
     return [a << s if s >= 0 else a >> -s for a, s in zip(m, shift)]
 
 
+#: Rows kept per position and parameter at each end (the smallest and the largest θ, with their row ids),
+#: so that a withdrawal of a few extremes finds the next ones without reading the position's estimates.
+EXTREMES_KEPT = 8
+
+#: One kept extreme: (θ, estimate row id).
+Extreme = tuple[float, int]
+
+
+def _smallest(items: list[Extreme]) -> list[Extreme]:
+    return sorted(items)[:EXTREMES_KEPT]  # by θ, ties by id
+
+
+def _largest(items: list[Extreme]) -> list[Extreme]:
+    return sorted(items, key=lambda e: (-e[0], e[1]))[:EXTREMES_KEPT]  # by -θ, ties by id
+
+
+def _merged(
+    old: list[Extreme],
+    new: list[Extreme],
+    rows: int,
+    pick: Callable[[list[Extreme]], list[Extreme]],
+    order: Callable[[Extreme], tuple[float, int]],
+) -> list[Extreme]:
+    """Kept extremes ``old`` (a prefix of the sorted rows of the position, which holds ``rows``) merged with
+    the new rows' ``new``: still a prefix. When ``old`` lacks rows (withdrawals shortened it), rows beyond
+    its last may exist unseen, so no new row beyond it is kept."""
+    merged = pick(old + new)
+    if len(old) < rows:
+        horizon = order(old[-1])
+        merged = [e for e in merged if order(e) <= horizon]
+    return merged
+
+
 @dataclass
 class _Position:
     count: int
     s: list[int]
     q: list[int]
-    lo: NDArray[np.float64]
-    hi: NDArray[np.float64]
+    low: list[list[Extreme]]  # per parameter: up to EXTREMES_KEPT smallest
+    high: list[list[Extreme]]  # per parameter: up to EXTREMES_KEPT largest
 
-    def floats(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Σθ and Σ(θ − mean)², each correctly rounded from the exact sums."""
+    def floats(self) -> tuple[NDArray[np.float64], ...]:
+        """Σθ and Σ(θ − mean)², each correctly rounded from the exact sums, and the minimum and maximum."""
         n = self.count
         sums = np.array([s / (1 << _SHIFT) for s in self.s])
         m2 = np.array([(n * q - s * s) / (n << (2 * _SHIFT)) for s, q in zip(self.s, self.q)])
-        return sums, m2
+        lo = np.array([low[0][0] for low in self.low])
+        hi = np.array([high[0][0] for high in self.high])
+        return sums, m2, lo, hi
 
 
-def encode_exact(s: Sequence[int], q: Sequence[int]) -> str:
-    """The exact sums as stored: JSON ``{"s": [hex, ...], "q": [hex, ...]}``."""
-    return json.dumps({"s": [format(v, "x") for v in s], "q": [format(v, "x") for v in q]})
+def encode_exact(p: _Position) -> str:
+    """The exact sums and kept extremes as stored: JSON ``{"s": [hex], "q": [hex], "lo": [[[θ, id]]], "hi": …}``."""
+    return json.dumps(
+        {
+            "s": [format(v, "x") for v in p.s],
+            "q": [format(v, "x") for v in p.q],
+            "lo": [[list(e) for e in low] for low in p.low],
+            "hi": [[list(e) for e in high] for high in p.high],
+        }
+    )
 
 
-def decode_exact(text: Any, k: int) -> tuple[list[int], list[int]]:
-    """Parse :func:`encode_exact` text for k parameters; ValueError naming what is wrong."""
-    if not isinstance(text, str) or len(text) > 4 * k * (_MAX_HEX_DIGITS + 4) + 32:
+def _extremes(value: Any, k: int, name: str) -> list[list[Extreme]]:
+    ok = isinstance(value, list) and len(value) == k
+    out: list[list[Extreme]] = []
+    for items in value if ok else []:
+        if not isinstance(items, list) or not 1 <= len(items) <= EXTREMES_KEPT:
+            ok = False
+            break
+        row = []
+        for e in items:
+            good = isinstance(e, list) and len(e) == 2 and isinstance(e[0], float) and math.isfinite(e[0])
+            if not (good and type(e[1]) is int and e[1] >= 1):
+                ok = False
+                break
+            row.append((float(e[0]), int(e[1])))
+        out.append(row)
+    if not ok or len(out) != k:
+        raise ValueError(f"the kept extremes '{name}' are not {k} lists of 1 to {EXTREMES_KEPT} [θ, id] pairs")
+    return out
+
+
+def decode_exact(text: Any, k: int) -> tuple[list[int], list[int], list[list[Extreme]], list[list[Extreme]]]:
+    """Parse :func:`encode_exact` text for k parameters: S, Q, kept smallest, kept largest; ValueError naming
+    what is wrong."""
+    if not isinstance(text, str) or len(text) > k * (2 * _MAX_HEX_DIGITS + 100 * EXTREMES_KEPT + 16) + 64:
         raise ValueError("the exact sums are not text of the expected size")
     try:
         value = json.loads(text)
     except json.JSONDecodeError:
         raise ValueError("the exact sums are not valid JSON") from None
-    if not isinstance(value, dict) or set(value) != {"s", "q"}:
-        raise ValueError("the exact sums are not an object of 's' and 'q'")
-    out = []
+    if not isinstance(value, dict) or set(value) != {"s", "q", "lo", "hi"}:
+        raise ValueError("the exact sums are not an object of 's', 'q', 'lo' and 'hi'")
+    sums = []
     for name in ("s", "q"):
         items = value[name]
         if (
@@ -96,10 +162,10 @@ def decode_exact(text: Any, k: int) -> tuple[list[int], list[int]]:
             or not all(isinstance(t, str) and _HEX.fullmatch(t) for t in items)
         ):
             raise ValueError(f"the exact sums '{name}' are not {k} hexadecimal integers")
-        out.append([int(t, 16) for t in items])
-    if any(q < 0 for q in out[1]):
+        sums.append([int(t, 16) for t in items])
+    if any(q < 0 for q in sums[1]):
         raise ValueError("an exact sum of squares is negative")
-    return out[0], out[1]
+    return sums[0], sums[1], _extremes(value["lo"], k, "lo"), _extremes(value["hi"], k, "hi")
 
 
 @dataclass
@@ -109,44 +175,62 @@ class Accumulator:
     k: int
     positions: dict[bytes, _Position] = field(default_factory=dict)
 
-    def seed(self, key: bytes, count: int, s: list[int], q: list[int], lo: NDArray, hi: NDArray) -> None:
-        """Start a position from stored statistics."""
-        self.positions[key] = _Position(
-            int(count), list(s), list(q), np.array(lo, dtype=float), np.array(hi, dtype=float)
-        )
+    def seed(
+        self, key: bytes, count: int, exact: tuple[list[int], list[int], list[list[Extreme]], list[list[Extreme]]]
+    ) -> None:
+        """Start a position from stored statistics (count and :func:`decode_exact`'s value)."""
+        s, q, low, high = exact
+        self.positions[key] = _Position(int(count), list(s), list(q), [list(x) for x in low], [list(x) for x in high])
 
-    def _grouped(self, keys: Sequence[bytes], thetas: ArrayLike) -> dict[bytes, tuple[NDArray, list[int]]]:
+    def _grouped(
+        self, keys: Sequence[bytes], thetas: ArrayLike, ids: Sequence[int]
+    ) -> dict[bytes, tuple[NDArray, list[int], list[int]]]:
         y = np.asarray(thetas, dtype=float).reshape(len(keys), self.k)
         v = exact_integers(y)
         rows: dict[bytes, list[int]] = {}
         for i, key in enumerate(keys):
             rows.setdefault(key, []).append(i)
-        return {key: (y[idx], [v[i * self.k + j] for i in idx for j in range(self.k)]) for key, idx in rows.items()}
+        return {
+            key: (y[idx], [v[i * self.k + j] for i in idx for j in range(self.k)], [int(ids[i]) for i in idx])
+            for key, idx in rows.items()
+        }
 
     def _totals(self, values: list[int]) -> tuple[list[int], list[int]]:
         s = [sum(values[j :: self.k]) for j in range(self.k)]
         q = [sum(x * x for x in values[j :: self.k]) for j in range(self.k)]
         return s, q
 
-    def add(self, keys: Sequence[bytes], thetas: ArrayLike) -> None:
-        """Add rows θ (n, k) at the positions ``keys`` (n)."""
-        for key, (y, values) in self._grouped(keys, thetas).items():
+    @staticmethod
+    def _candidates(y: NDArray, ids: list[int], j: int) -> tuple[list[Extreme], list[Extreme]]:
+        """The EXTREMES_KEPT smallest and largest of column j of rows y, with their row ids."""
+        items = list(zip(y[:, j].tolist(), ids))
+        return _smallest(items), _largest(items)
+
+    def add(self, keys: Sequence[bytes], thetas: ArrayLike, ids: Sequence[int]) -> None:
+        """Add rows θ (n, k) with estimate row ids (n) at the positions ``keys`` (n)."""
+        for key, (y, values, rid) in self._grouped(keys, thetas, ids).items():
             s, q = self._totals(values)
+            ends = [self._candidates(y, rid, j) for j in range(self.k)]
             p = self.positions.get(key)
             if p is None:
-                self.positions[key] = _Position(y.shape[0], s, q, y.min(axis=0), y.max(axis=0))
+                self.positions[key] = _Position(y.shape[0], s, q, [e[0] for e in ends], [e[1] for e in ends])
                 continue
+            complete = p.count  # a kept list this long holds every row at the position
             p.count += y.shape[0]
             p.s = [a + b for a, b in zip(p.s, s)]
             p.q = [a + b for a, b in zip(p.q, q)]
-            p.lo, p.hi = np.minimum(p.lo, y.min(axis=0)), np.maximum(p.hi, y.max(axis=0))
+            p.low = [_merged(old, new[0], complete, _smallest, lambda e: e) for old, new in zip(p.low, ends)]
+            p.high = [
+                _merged(old, new[1], complete, _largest, lambda e: (-e[0], e[1])) for old, new in zip(p.high, ends)
+            ]
 
-    def subtract(self, keys: Sequence[bytes], thetas: ArrayLike) -> set[bytes]:
-        """Take rows θ (n, k) at ``keys`` away; returns the positions, still holding estimates, whose
-        extremes must be found again (a value taken away equalled one). A position left with no
-        estimate is dropped. ValueError if more is taken away than a position holds."""
+    def subtract(self, keys: Sequence[bytes], thetas: ArrayLike, ids: Sequence[int]) -> set[bytes]:
+        """Take rows θ (n, k) with row ids (n) at ``keys`` away; returns the positions, still holding
+        estimates, whose every kept extreme at one end was taken away: they must be found again from
+        the position's estimates (:meth:`set_extremes`). A position left with no estimate is dropped.
+        ValueError if more is taken away than a position holds."""
         again = set()
-        for key, (y, values) in self._grouped(keys, thetas).items():
+        for key, (y, values, rid) in self._grouped(keys, thetas, ids).items():
             p = self.positions.get(key)
             if p is None or p.count < y.shape[0]:
                 raise ValueError("more estimates taken away than the statistics of their position hold")
@@ -154,24 +238,24 @@ class Accumulator:
             p.count -= y.shape[0]
             p.s = [a - b for a, b in zip(p.s, s)]
             p.q = [a - b for a, b in zip(p.q, q)]
+            gone = set(rid)
+            p.low = [[e for e in low if e[1] not in gone] for low in p.low]
+            p.high = [[e for e in high if e[1] not in gone] for high in p.high]
             if p.count == 0:
                 del self.positions[key]
-            elif np.any(y == p.lo) or np.any(y == p.hi):
+            elif not all(p.low) or not all(p.high):
                 again.add(key)
         return again
 
-    def set_extremes(self, key: bytes, thetas: ArrayLike) -> None:
-        """The extremes of ``key`` from all its remaining estimates θ (m, k)."""
+    def set_extremes(self, key: bytes, thetas: ArrayLike, ids: Sequence[int]) -> None:
+        """The kept extremes of ``key`` from all its remaining estimates θ (m, k) and their row ids (m)."""
         y = np.asarray(thetas, dtype=float).reshape(-1, self.k)
-        self.positions[key].lo, self.positions[key].hi = y.min(axis=0), y.max(axis=0)
+        ends = [self._candidates(y, [int(i) for i in ids], j) for j in range(self.k)]
+        self.positions[key].low, self.positions[key].high = [e[0] for e in ends], [e[1] for e in ends]
 
     def table(self) -> dict[bytes, tuple[Any, ...]]:
         """Per position: (count, Σθ, Σ(θ − mean)², min, max, exact sums text), as table position_statistics keeps them."""
-        out = {}
-        for key, p in self.positions.items():
-            sums, m2 = p.floats()
-            out[key] = (p.count, sums, m2, p.lo, p.hi, encode_exact(p.s, p.q))
-        return out
+        return {key: (p.count, *p.floats(), encode_exact(p)) for key, p in self.positions.items()}
 
     def rows(self) -> list[tuple[Any, ...]]:
         """The table rows: (position, count, sums, sum_squares, minimum, maximum, exact)."""
@@ -181,11 +265,12 @@ class Accumulator:
         ]
 
 
-def accumulate(positions: ArrayLike, thetas: ArrayLike) -> dict[bytes, tuple[Any, ...]]:
-    """Statistics of rows, as the store keeps them: position key → (count, Σθ, Σ(θ−mean)², min, max, exact sums text)."""
+def accumulate(positions: ArrayLike, thetas: ArrayLike, ids: Sequence[int]) -> dict[bytes, tuple[Any, ...]]:
+    """Statistics of rows with their row ids, as the store keeps them: position key → (count, Σθ,
+    Σ(θ−mean)², min, max, exact sums text)."""
     y = np.asarray(thetas, dtype=float)
     y = y.reshape(y.shape[0], -1)
     x = np.asarray(positions, dtype=float).reshape(y.shape[0], -1)
     acc = Accumulator(y.shape[1])
-    acc.add([position_key(p) for p in x], y)
+    acc.add([position_key(p) for p in x], y, ids)
     return acc.table()

@@ -263,7 +263,9 @@ class Store(_RowReader, _History, _Statistics):
                     text = texts[raw] = _pos_json(r.position)
                 rows.append((r.step, text, encode_array(r.theta), r.source, key))
             self._db.executemany(keyed, rows)
-            self._update_statistics([r.position for r in records], [r.theta for r in records])
+            last = int(self._db.execute("SELECT MAX(id) FROM estimates").fetchone()[0])
+            ids = range(last - len(rows) + 1, last + 1)  # AUTOINCREMENT in one transaction: consecutive
+            self._update_statistics([r.position for r in records], [r.theta for r in records], ids)
 
     def add_request(self, rec: RequestRecord) -> None:
         """Record a pending trial request."""

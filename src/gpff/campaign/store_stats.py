@@ -131,42 +131,41 @@ class _Statistics:
     def _seeded(self, keys: Iterable[bytes], k: int) -> Accumulator:
         """An accumulator holding the stored statistics of the positions ``keys``."""
         acc = Accumulator(k)
-        for key, count, _sums, _m2, lo, hi, exact in self._stored_statistics(dict.fromkeys(keys)):
+        for key, count, _sums, _m2, _lo, _hi, exact in self._stored_statistics(dict.fromkeys(keys)):
             if exact is None:  # pragma: no cover  (writers upgrade a schema-4 store first)
                 raise self._damaged("table position_statistics", "no exact sums in a store of schema 5")
-            s, q = exact
-            acc.seed(key, count, s, q, lo, hi)
+            acc.seed(key, count, exact)
         return acc
 
-    def _update_statistics(self, positions: Sequence[NDArray], thetas: Sequence[NDArray]) -> None:
-        """Add estimate rows just inserted to table position_statistics."""
+    def _update_statistics(self, positions: Sequence[NDArray], thetas: Sequence[NDArray], ids: Sequence[int]) -> None:
+        """Add estimate rows just inserted (their row ids ``ids``) to table position_statistics."""
         if not len(positions):
             return
         keys = [position_key(p) for p in positions]
         k = int(np.asarray(thetas[0]).size)
         acc = self._seeded(keys, k)
-        acc.add(keys, np.array([np.asarray(t, dtype=float).ravel() for t in thetas]))
+        acc.add(keys, np.array([np.asarray(t, dtype=float).ravel() for t in thetas]), ids)
         self._write_statistics(acc)
 
-    def _rows_at(self, counts: dict[bytes, int]) -> tuple[list[bytes], list[NDArray]]:
-        """The GP-data estimates (position keys, θ) at the positions of ``counts`` (key → how many there are).
+    def _rows_at(self, counts: dict[bytes, int]) -> tuple[list[bytes], list[NDArray], list[int]]:
+        """The GP-data estimates (position keys, θ, row ids) at the positions of ``counts`` (key → how many).
 
         Found by the texts gpff writes for these positions (``-0.0`` and ``0.0`` both); should the rows
         found not be as many as ``counts`` says (a store whose texts were written otherwise), by the
         texts of every distinct position stored.
         """
         texts = {_pos_json(t): key for key in counts for t in _signed_zeros(np.frombuffer(key, dtype="<f8"))}
-        found, thetas = self._rows_by_text(texts)
+        found, thetas, ids = self._rows_by_text(texts)
         if all(found.count(key) == n for key, n in counts.items()):
-            return found, thetas
+            return found, thetas, ids
         every = {
             text: position_key(self._position(text, "table estimates"))
             for (text,) in self._db.execute("SELECT DISTINCT position FROM estimates")
         }
         return self._rows_by_text({t: k for t, k in every.items() if k in counts})
 
-    def _rows_by_text(self, texts: dict[str, bytes]) -> tuple[list[bytes], list[NDArray]]:
-        found, thetas = [], []
+    def _rows_by_text(self, texts: dict[str, bytes]) -> tuple[list[bytes], list[NDArray], list[int]]:
+        found, thetas, ids = [], [], []
         items = list(texts)
         for chunk in _chunks(items):
             marks = ",".join("?" * len(chunk))
@@ -177,54 +176,57 @@ class _Statistics:
             ):
                 found.append(texts[p])
                 thetas.append(self._array(t, "estimates", f"table estimates, id {i!r}", 1))
-        return found, thetas
+                ids.append(int(i))
+        return found, thetas, ids
 
     def _rebuild_statistics(self) -> None:
         """Compute table position_statistics again from all estimates that are GP data."""
-        keys, thetas = [], []
+        keys, thetas, ids = [], [], []
         for i, p, t in self._db.execute(
             "SELECT id, position, theta FROM estimates WHERE id NOT IN (SELECT estimate_id FROM withdrawn_estimates)"
         ):
             where = f"table estimates, id {i!r}"
             keys.append(position_key(self._position(p, where)))
             thetas.append(self._array(t, "estimates", where, 1))
+            ids.append(int(i))
         self._db.execute("DELETE FROM position_statistics")
         if keys:
             acc = Accumulator(thetas[0].size)
-            acc.add(keys, np.array(thetas))
+            acc.add(keys, np.array(thetas), ids)
             self._write_statistics(acc)
 
     def _withdraw_statistics(self, ids: list[int]) -> None:
         """Estimates ``ids`` were withdrawn: subtract them from their positions' exact sums.
 
-        A position whose minimum or maximum was taken away has it found again from its remaining
-        estimates (one pass over the rows' positions, decoding that position's estimates only).
+        A position whose kept extremes at one end were all taken away has them found again from its
+        remaining estimates (found by their position's text, decoding that position's estimates only).
         """
         if not self._has_statistics():
             return
-        keys, thetas = [], []
+        keys, thetas, rows = [], [], []
         for chunk in _chunks([int(i) for i in ids]):
             marks = ",".join("?" * len(chunk))
             for i, p, t in self._db.execute(f"SELECT id, position, theta FROM estimates WHERE id IN ({marks})", chunk):
                 where = f"table estimates, id {i!r}"
                 keys.append(position_key(self._position(p, where)))
                 thetas.append(self._array(t, "estimates", where, 1))
+                rows.append(int(i))
         if not keys:
             return
         acc = self._seeded(keys, thetas[0].size)
         before = set(acc.positions)
         try:
-            again = acc.subtract(keys, np.array(thetas))
+            again = acc.subtract(keys, np.array(thetas), rows)
         except ValueError as exc:
             raise self._damaged("table position_statistics", f"{exc}; see 'gpff campaign check'") from None
         if again:  # the withdrawn rows are marked already: the rows found are what remains
-            found, rest = self._rows_at({key: acc.positions[key].count for key in again})
+            found, rest, rest_ids = self._rows_at({key: acc.positions[key].count for key in again})
             for key in again:
-                remaining = [t for f, t in zip(found, rest) if f == key]
-                if len(remaining) != acc.positions[key].count:
+                mine = [i for i, f in enumerate(found) if f == key]
+                if len(mine) != acc.positions[key].count:
                     where = f"table position_statistics, position {np.frombuffer(key, dtype='<f8').tolist()} m"
-                    raise self._damaged(where, f"counts {acc.positions[key].count} estimates, found {len(remaining)}")
-                acc.set_extremes(key, remaining)
+                    raise self._damaged(where, f"counts {acc.positions[key].count} estimates, found {len(mine)}")
+                acc.set_extremes(key, [rest[i] for i in mine], [rest_ids[i] for i in mine])
         self._write_statistics(acc, dropped=before - set(acc.positions))
 
     def _upgrade_to_4(self) -> None:
