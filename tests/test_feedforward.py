@@ -282,10 +282,19 @@ def test_samples_along_need_a_joint_covariance(cs1, tmp_path):
     from gpff.export import load_json, write_json
 
     _, _, ff = cs1
-    exported = load_json(write_json(ff, tmp_path / "model.json")).feedforward()
+    exported = load_json(write_json(ff, tmp_path / "model.json"))
+
+    class PointwiseOnly:  # a model with mean and std only (no return_cov)
+        n_parameters_, n_features_in_ = exported.n_parameters_, exported.n_features_in_
+
+        def predict(self, positions, return_std=False):
+            return exported.predict(positions, return_std=return_std)
+
+    pointwise = PositionDependentFeedforward(PointwiseOnly(), ff.basis, domain=ff.domain, ts=ff.ts)
     r = s_curve(0.1, 50)
-    exported.samples(r, [START], 2, 0)  # frozen samples need the pointwise std only
+    pointwise.samples(r, [START], 2, 0)  # frozen samples need the pointwise std only
     with pytest.raises(ValueError, match="joint posterior covariance"):
-        exported.samples(r, [START], 2, 0, at="along")
+        pointwise.samples(r, [START], 2, 0, at="along")
+    assert exported.feedforward().samples(r, [START], 2, 0, at="along").shape == (2, r.size)
     with pytest.raises(ValueError, match="max_positions"):
         ff.samples(r, [START], 2, 0, at="along", max_positions=1)

@@ -406,7 +406,8 @@ class PositionDependentFeedforward:
         ------
         ValueError
             For bad arguments, and along the trajectory for a model without a joint posterior covariance
-            (``predict(..., return_cov=True)``, e.g. an :class:`gpff.export.ExportedModel`).
+            (``predict(..., return_cov=True)``; :class:`gpff.gp.ParameterModel` and
+            :class:`gpff.export.ExportedModel` have one).
         """
         if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
             raise ValueError(f"n must be a positive int, got {n!r}")

@@ -72,6 +72,44 @@ def test_exported_feedforward_equals_the_original(tmp_path, all_kernel_models):
     )
 
 
+@pytest.mark.parametrize("name", ["reflective", "sum_of_three"])
+def test_loader_gives_the_joint_covariance_and_draws_along_the_trajectory(tmp_path, all_kernel_models, name):
+    """predict(return_cov=True) as the model's, and so the feedforward's uncertainty along a move: its
+    covariance F Fᵀ (the envelope's input) and its draws' mean and spread."""
+    model = all_kernel_models[name]
+    ff = feedforward_2d(model)
+    loaded = load_json(write_json(ff, tmp_path / "m.json"))
+    Q = _queries(60)
+    mean, std, cov = model.predict(Q, return_std=True, return_cov=True)
+    mean_e, std_e, cov_e = loaded.predict(Q, return_std=True, return_cov=True)
+    np.testing.assert_allclose(mean_e, mean, rtol=1e-12)
+    np.testing.assert_allclose(std_e, std, rtol=1e-12, atol=1e-12 * float(np.max(std)))
+    np.testing.assert_allclose(cov_e, cov, rtol=0, atol=1e-12 * float(np.max(np.abs(cov))))
+    _, cov_only = loaded.predict(Q, return_cov=True)
+    np.testing.assert_array_equal(cov_only, cov_e)
+    ref = [fourth_order(0.2, 0.1, 2.0, 100.0, 1e4, 1e-3), fourth_order(0.1, 0.1, 2.0, 100.0, 1e4, 1e-3)]
+    n = max(len(r.time) for r in ref)
+    ref = [r.with_settle((n - len(r.time)) * 1e-3) for r in ref]
+    start = [-0.1, 0.0]
+    F = ff.covariance_factor(ref, start, at="along")
+    F_e = loaded.feedforward().covariance_factor(ref, start, at="along")
+    for a in range(2):  # the factors may differ by a rotation: compare the covariances they give
+        C, C_e = F[:, a, :] @ F[:, a, :].T, F_e[:, a, :] @ F_e[:, a, :].T
+        np.testing.assert_allclose(C_e, C, rtol=0, atol=1e-9 * float(np.max(np.abs(C))))
+    draws = loaded.feedforward().samples(ref, start, 400, rng=5, at="along")
+    centre = ff.along_trajectory(ref, start)
+    assert draws.shape == (400, *centre.shape)
+    spread = np.sqrt(np.einsum("nam,nam->na", F, F))  # exact pointwise std of f
+    z = (draws.mean(axis=0) - centre) / np.where(spread > 0, spread / np.sqrt(400), 1.0)
+    assert np.max(np.abs(z)) < 5.0  # the draws' mean is the posterior mean, within sampling error
+
+
+def test_a_joint_covariance_of_too_many_positions_is_refused(tmp_path, all_kernel_models):
+    loaded = load_json(write_json(feedforward_2d(all_kernel_models["reflective"]), tmp_path / "m.json"))
+    with pytest.raises(ValueError, match="at most 4096 positions"):
+        loaded.predict(_queries(5000), return_cov=True)
+
+
 def test_reindented_file_still_loads(tmp_path, all_kernel_models):
     path = write_json(feedforward_2d(all_kernel_models["rbf_ard"]), tmp_path / "m.json")
     doc = json.loads(path.read_text(encoding="utf-8"))

@@ -87,12 +87,32 @@ class ExportedModel:
         outside = (X < self.lower) | (X > self.upper)
         return np.clip(X, self.lower, self.upper), outside
 
-    def predict(self, positions: ArrayLike, return_std: bool = False):
-        """Posterior mean (n, nθ), and std (n, nθ) with ``return_std``, as :meth:`gpff.gp.ParameterModel.predict`.
+    def predict(self, positions: ArrayLike, return_std: bool = False, return_cov: bool = False):
+        """Posterior mean (n, nθ), std (n, nθ) with ``return_std`` and covariance (nθ, n, n) with ``return_cov``
+        (unit²), returned as :meth:`gpff.gp.ParameterModel.predict` returns them.
 
-        Positions (n, d) in m are evaluated as given (not clamped: see :meth:`clamp`).
+        Positions (n, d) in m are evaluated as given (not clamped: see :meth:`clamp`). The covariance, of
+        every pair of the n positions, is for a few thousand positions at most (n × n per parameter): what
+        the feedforward's draws along a trajectory ask for (their knots).
         """
         X = self._positions(positions)
+        if not return_cov:
+            return self._mean_std(X, return_std)
+        if X.shape[0] > MAX_COV_POSITIONS:
+            raise ValueError(
+                f"return_cov for {X.shape[0]} positions would hold {X.shape[0]}² values per parameter; "
+                f"ask for at most {MAX_COV_POSITIONS} positions (or return_std for the variances alone)"
+            )
+        cov = np.empty((self.n_parameters_, X.shape[0], X.shape[0]))
+        for c, p in enumerate(self._params):
+            Ks = cross(p["kernel"], X[:, None, :], p["U"][None, :, :])  # (n, n_u)
+            V = scipy.linalg.solve_triangular(p["L"], Ks.T, lower=True, check_finite=False)
+            C = cross(p["kernel"], X[:, None, :], X[None, :, :]) - V.T @ V
+            cov[c] = 0.5 * (C + C.T)
+        out = self._mean_std(X, return_std)
+        return (*out, cov) if isinstance(out, tuple) else (out, cov)
+
+    def _mean_std(self, X: Array, return_std: bool):
         n = X.shape[0]
         mean = np.empty((n, self.n_parameters_))
         std = np.empty((n, self.n_parameters_)) if return_std else None
@@ -143,6 +163,10 @@ class ExportedModel:
             position_axes=self.document["position_axes"],
             campaign_id=self.campaign_id,
         )
+
+
+#: Most positions :meth:`ExportedModel.predict` gives a joint covariance of (n × n per parameter).
+MAX_COV_POSITIONS = 4096
 
 
 def load_json(path: str | Path) -> ExportedModel:
