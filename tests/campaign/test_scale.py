@@ -25,7 +25,7 @@ from gpff.campaign.blobs import encode_array
 from gpff.campaign.check import check_campaign
 from gpff.campaign.engine import Campaign, CampaignError, repeated_measurements
 from gpff.campaign.status import STATUS_FORMAT, compute_status
-from gpff.campaign.store import STORE_NAME, Store
+from gpff.campaign.store import STORE_NAME, Store, StoreError
 from gpff.campaign.store_stats import row_key
 from gpff.gp import ParameterModel, aggregate, log_marginal_likelihood
 
@@ -294,6 +294,52 @@ def test_a_schema_4_store_is_read_as_is_and_made_exact_by_its_next_estimate(camp
         c.append_file(tmp_path / "b.npz")
         assert c.store._stored_version() == 5
         _assert_statistics_are_the_rows(c)  # computed again from the rows, exactly
+
+
+@pytest.mark.parametrize(
+    "exact, problem",
+    [
+        (
+            '{"s": ["1", "1"], "q": ["1", "1"], "lo": [[[0.1, 1]], [[1e-5, 1]]], "hi": [[[0.2, 2]], [[2e-5, 2]]]}',
+            "not those",
+        ),
+        ("[" * 2700 + "]" * 2700, "not valid JSON"),
+        ('{"s": ["1"], "q": ["1"], "lo": [[[0.1, 1]]], "hi": [[[0.2, 2]]]}', "not 2"),
+    ],
+    ids=["sums", "nesting", "parameters"],
+)
+def test_damaged_exact_sums_are_named_by_every_command(campaign_config, tmp_path, gpff, user_error, exact, problem):
+    """A damaged exact-sums column is refused by name, never a traceback, and never read as other GP data."""
+    rng = np.random.default_rng(15)
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "a.npz", *_rows(rng, [-0.1, 0.0, 0.1], 30))
+        c.append_file(tmp_path / "a.npz")
+    db = sqlite3.connect(tmp_path / "c" / STORE_NAME)
+    db.execute(
+        "UPDATE position_statistics SET exact = ? WHERE rowid = (SELECT MIN(rowid) FROM position_statistics)", (exact,)
+    )
+    db.commit()
+    db.close()
+    _write(tmp_path / "b.npz", *_rows(rng, [0.0, 0.2], 6))
+    rc, _, err = gpff("campaign", "append", "--no-refit", tmp_path / "c", tmp_path / "b.npz")
+    user_error(rc, err, "damaged", "table position_statistics", problem)
+    rc, out, err = gpff("campaign", "check", tmp_path / "c")  # each position's statistics against the rows
+    user_error(rc, err, "damaged")
+    assert "table position_statistics, position" in out and "Traceback" not in err
+
+
+def test_statistics_floats_that_are_not_those_of_the_exact_sums_are_refused(campaign_config, tmp_path):
+    rng = np.random.default_rng(16)
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "a.npz", *_rows(rng, [-0.1, 0.0, 0.1], 30))
+        c.append_file(tmp_path / "a.npz")
+    db = sqlite3.connect(tmp_path / "c" / STORE_NAME)
+    db.execute("UPDATE position_statistics SET sum_squares = ? WHERE rowid = 1", (encode_array([1e-4, 1e-10]),))
+    db.commit()
+    db.close()
+    with Campaign.open(tmp_path / "c", readonly=True) as c:
+        with pytest.raises(StoreError, match="not those of its exact sums"):
+            c.store.position_statistics()
 
 
 def test_check_reports_damaged_statistics_and_row_keys(campaign_config, tmp_path):

@@ -123,3 +123,19 @@ def test_create_refuses_existing(tmp_path):
     Store.create(tmp_path, {}).close()
     with pytest.raises(StoreError, match="already exists"):
         Store.create(tmp_path, {})
+
+
+@pytest.mark.parametrize(
+    "position, theta, problem",
+    [
+        ([np.nan], [1.0, 2.0], "not finite"),
+        ([0.1], [np.inf, 2.0], "not finite"),
+        ([0.1], [1e101, 2.0], r"exceeds 1e\+100"),
+    ],
+)
+def test_estimates_the_statistics_cannot_hold_are_refused_and_nothing_is_recorded(tmp_path, position, theta, problem):
+    with Store.create(tmp_path, {"config": "x = 1"}) as store:
+        good = EstimateRecord(None, np.array([0.0]), np.ones(2), "op")
+        with pytest.raises(ValueError, match=problem):
+            store.add_estimates([good, EstimateRecord(None, np.array(position), np.array(theta), "op")])
+        assert store.gp_data_count() == 0

@@ -130,3 +130,10 @@ def test_the_likelihood_of_the_matrices_is_the_kernels() -> None:
         assert lml2 == pytest.approx(lml, rel=1e-13)
         np.testing.assert_allclose(grad2, grad, rtol=0, atol=1e-12 * np.abs(grad).max())  # rounding of Σ terms
         assert lml_of_matrices(kernel(data.positions), None, data, 0.01, mean, 0) == lml
+
+
+def test_a_length_scale_of_the_wrong_size_is_scikit_learns_error():
+    X = np.random.default_rng(4).uniform(-1.0, 1.0, (4, 1))
+    kernel = skk.RBF([0.5, 2.0])  # two length scales for one input column
+    with pytest.raises(ValueError, match="same number of dimensions"):
+        prepare(kernel, X)(kernel.theta)

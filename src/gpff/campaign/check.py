@@ -189,7 +189,7 @@ def _statistics_problems(store: Any, rows: list[tuple[Any, Any, int]], guarded: 
     if any(np.shape(p) != np.shape(rows[0][0]) or np.shape(t) != np.shape(rows[0][1]) for p, t, _ in rows):
         return []  # rows of mixed shapes are reported above
     expected = accumulate([r[0] for r in rows], [r[1] for r in rows], [r[2] for r in rows]) if rows else {}
-    stored = guarded("table position_statistics", store._stored_statistics)
+    stored = guarded("table position_statistics", store._stored_statistics, None, False)
     if stored is None:
         return []
     out = []
@@ -213,6 +213,8 @@ def _differing(stored: tuple[Any, ...], expected: tuple[Any, ...]) -> list[str]:
     rounding (relative 1e-9 of their scale)."""
     count, sums, m2, lo, hi, exact = stored
     e_count, e_sums, e_m2, e_lo, e_hi, e_exact = expected
+    if np.shape(sums) != np.shape(e_sums):
+        return [f"the number of parameters ({np.size(sums)}, the estimates have {np.size(e_sums)})"]
     wrong = [
         n
         for n, a, b in (("count", count, e_count), ("minimum", lo, e_lo), ("maximum", hi, e_hi))

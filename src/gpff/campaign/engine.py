@@ -314,6 +314,17 @@ class Campaign(_Trials):
         if self._stats is not None and self._stats[0] == key:
             return self._stats[1]
         stats = None if self.store.gp_data_count() <= FIT_FROM_ROWS_LIMIT else self.store.position_statistics()
+        if stats is not None and stats.sums.shape[1:] != (self.basis.n_parameters,):
+            raise StoreError(
+                f"{self.store.path} is damaged: table position_statistics holds {stats.sums.shape[1]} parameters "
+                f"per position, the campaign has {self.basis.n_parameters}; see 'gpff campaign check'"
+            )
+        if stats is not None and stats.positions.shape[1:] != (self.config.domain.dim,):
+            raise StoreError(
+                f"{self.store.path} is damaged: table position_statistics holds positions of "
+                f"{stats.positions.shape[1]} coordinate(s), the domain has {self.config.domain.dim}; "
+                "see 'gpff campaign check'"
+            )
         self._stats = (key, stats)
         return stats
 

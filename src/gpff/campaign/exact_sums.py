@@ -34,13 +34,21 @@ from numpy.typing import ArrayLike, NDArray
 
 from gpff.campaign.blobs import encode_array
 
-__all__ = ["Accumulator", "accumulate", "decode_exact", "encode_exact", "exact_integers", "position_key"]
+__all__ = [
+    "Accumulator",
+    "accumulate",
+    "decode_exact",
+    "derived_floats",
+    "encode_exact",
+    "exact_integers",
+    "position_key",
+]
 
 #: log2 of the unit of S: every float64 is an integer multiple of 2**-1074 (the smallest subnormal).
 _SHIFT = 1074
-#: Largest number of hex digits of a stored S or Q: |θ| ≤ 1e100 (gpff.gp.MAX_ABS_ESTIMATE) is < 2^333,
-#: so v < 2^1407 and Q < 2^2814 · 2^63 (counts of int64); 1,000 digits (4,000 bits) hold either.
-_MAX_HEX_DIGITS = 1000
+#: Largest number of hex digits of a stored S or Q, for any finite float64 (|θ| < 2^1024, so v < 2^2098)
+#: and any count below 2^63: S < 2^2161 and Q < 2^4259, 1,065 hex digits; 1,100 hold either.
+_MAX_HEX_DIGITS = 1100
 _HEX = re.compile(rf"-?[0-9a-f]{{1,{_MAX_HEX_DIGITS}}}")
 
 
@@ -149,8 +157,8 @@ def decode_exact(text: Any, k: int) -> tuple[list[int], list[int], list[list[Ext
         raise ValueError("the exact sums are not text of the expected size")
     try:
         value = json.loads(text)
-    except json.JSONDecodeError:
-        raise ValueError("the exact sums are not valid JSON") from None
+    except (ValueError, RecursionError):  # JSONDecodeError, an over-long integer literal, nesting too deep
+        raise ValueError("the exact sums are not valid JSON of their layout") from None
     if not isinstance(value, dict) or set(value) != {"s", "q", "lo", "hi"}:
         raise ValueError("the exact sums are not an object of 's', 'q', 'lo' and 'hi'")
     sums = []
@@ -166,6 +174,17 @@ def decode_exact(text: Any, k: int) -> tuple[list[int], list[int], list[list[Ext
     if any(q < 0 for q in sums[1]):
         raise ValueError("an exact sum of squares is negative")
     return sums[0], sums[1], _extremes(value["lo"], k, "lo"), _extremes(value["hi"], k, "hi")
+
+
+def derived_floats(
+    count: int, exact: tuple[list[int], list[int], list[list[Extreme]], list[list[Extreme]]]
+) -> tuple[NDArray[np.float64], ...]:
+    """Σθ, Σ(θ − mean)², minimum and maximum as the store derives them from a position's exact statistics
+    (:func:`decode_exact`'s value); ValueError if they cannot be those of ``count`` estimates."""
+    s, q, low, high = exact
+    if count < 1 or any(count * qj < sj * sj for sj, qj in zip(s, q)):
+        raise ValueError(f"the exact sums are not those of {count} estimate(s) (n·Σθ² < (Σθ)²)")
+    return _Position(count, s, q, low, high).floats()
 
 
 @dataclass

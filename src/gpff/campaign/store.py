@@ -241,7 +241,24 @@ class Store(_RowReader, _History, _Statistics):
         )
 
     def add_estimates(self, records: list[EstimateRecord]) -> None:
-        """Record GP training estimates (in one transaction)."""
+        """Record GP training estimates (in one transaction).
+
+        Raises
+        ------
+        ValueError
+            For a position or θ that is not finite, or a |θ| above :data:`gpff.validation.MAX_ABS_ESTIMATE`
+            (its statistics must stay finite, summed over any number of estimates); nothing is recorded.
+        """
+        from gpff.validation import MAX_ABS_ESTIMATE
+
+        for r in records:
+            theta, position = np.asarray(r.theta, dtype=float), np.asarray(r.position, dtype=float)
+            if not (np.all(np.isfinite(position)) and np.all(np.isfinite(theta))):
+                raise ValueError(f"an estimate at {position.tolist()} m is not finite: θ = {theta.tolist()}")
+            if np.any(np.abs(theta) > MAX_ABS_ESTIMATE):
+                raise ValueError(
+                    f"an estimate at {position.tolist()} m exceeds {MAX_ABS_ESTIMATE:g} in magnitude: θ = {theta.tolist()}"
+                )
         sql = "INSERT INTO estimates (step, position, theta, source) VALUES (?, ?, ?, ?)"
         keyed = "INSERT INTO estimates (step, position, theta, source, row_key) VALUES (?, ?, ?, ?, ?)"
         with self._atomic():

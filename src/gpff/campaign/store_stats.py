@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from gpff.campaign.exact_sums import Accumulator, accumulate, decode_exact, position_key
+from gpff.campaign.exact_sums import Accumulator, accumulate, decode_exact, derived_floats, position_key
 from gpff.campaign.store_rows import _pos_json
 
 __all__ = ["PositionStatistics", "accumulate", "position_key", "row_key", "row_keys"]
@@ -134,6 +134,9 @@ class _Statistics:
         for key, count, _sums, _m2, _lo, _hi, exact in self._stored_statistics(dict.fromkeys(keys)):
             if exact is None:  # pragma: no cover  (writers upgrade a schema-4 store first)
                 raise self._damaged("table position_statistics", "no exact sums in a store of schema 5")
+            if len(exact[0]) != k:
+                where = f"table position_statistics, position {np.frombuffer(key, dtype='<f8').tolist()} m"
+                raise self._damaged(where, f"its statistics have {len(exact[0])} parameters, the estimates {k}")
             acc.seed(key, count, exact)
         return acc
 
@@ -256,9 +259,11 @@ class _Statistics:
         self._rebuild_statistics()
 
     # -- reading ------------------------------------------------------------------------------------
-    def _stored_statistics(self, keys: Iterable[bytes] | None = None) -> list[tuple[Any, ...]]:
+    def _stored_statistics(self, keys: Iterable[bytes] | None = None, verify: bool = True) -> list[tuple[Any, ...]]:
         """Rows of table position_statistics (of ``keys``, or all), decoded and checked: (position key, count,
-        Σθ, Σ(θ − mean)², min, max, exact sums (S, Q) or None in a store of schema 4)."""
+        Σθ, Σ(θ − mean)², min, max, exact statistics (:func:`decode_exact`) or None in a store of schema 4).
+        ``verify``: the floats must be those derived from the exact statistics (``check`` compares each
+        with the rows instead)."""
         exact = self._has_exact_sums()
         sql = "SELECT position, count, sums, sum_squares, minimum, maximum" + (", exact" if exact else ", NULL")
         sql += " FROM position_statistics"
@@ -278,12 +283,17 @@ class _Statistics:
                 if count < 1:
                     raise self._damaged(where, f"a count of {count} estimates")
                 arrays = [self._array(b, "position_statistics", where, 1) for b in blobs]
+                if len({a.size for a in arrays}) != 1:
+                    raise self._damaged(where, f"its statistics have {[a.size for a in arrays]} parameters")
                 sums = None
                 if exact:
-                    try:
+                    try:  # the floats a fit reads must be those of the exact statistics, bit for bit
                         sums = decode_exact(text, arrays[0].size)
+                        derived = derived_floats(count, sums) if verify else arrays
                     except ValueError as exc:
                         raise self._damaged(where, str(exc)) from None
+                    if any(a.tobytes() != b.tobytes() for a, b in zip(arrays, derived)):
+                        raise self._damaged(where, "its Σθ, sum of squares or extremes are not those of its exact sums")
                 out.append((key, count, *arrays, sums))
         return out
 
@@ -311,6 +321,11 @@ class _Statistics:
         rows = self._stored_statistics()
         if not rows:
             return None
+        if len({len(r[0]) for r in rows}) != 1 or len({r[2].size for r in rows}) != 1:
+            raise self._damaged(
+                "table position_statistics",
+                "its positions or statistics are not all of one size; see 'gpff campaign check'",
+            )
         positions = np.array([np.frombuffer(r[0], dtype="<f8") for r in rows], dtype=float)
         order = np.lexsort(positions.T[::-1])
         stacked = [np.array([r[j] for r in rows], dtype=float)[order] for j in range(2, 6)]

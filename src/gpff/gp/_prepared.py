@@ -67,9 +67,17 @@ def _compile(kernel: skk.Kernel, A: NDArray, B: NDArray, same: bool) -> Evaluato
     if isinstance(kernel, ReflectiveSymmetric) and same:
         return _reflective(kernel, A)
     leaf = _LEAVES.get(type(kernel))
-    if leaf is not None and not (isinstance(kernel, skk.Matern) and float(kernel.nu) not in _MATERN):
+    if leaf is not None and _closed_form(kernel, A.shape[1]):
         return leaf(kernel, A, B, same)
     return _by_call(kernel, A, B, same)
+
+
+def _closed_form(kernel: skk.Kernel, d: int) -> bool:
+    """Whether the closed form below applies: a Matern of ν ∈ {½, 3/2, 5/2, ∞}, one length scale or one per
+    input column (anything else is the kernel's own ``__call__``, which raises scikit-learn's error)."""
+    if isinstance(kernel, skk.Matern) and float(kernel.nu) not in _MATERN:
+        return False
+    return not isinstance(kernel, skk.RBF) or np.size(kernel.length_scale) in (1, d)
 
 
 def _by_call(kernel: skk.Kernel, A: NDArray, B: NDArray, same: bool) -> Evaluator:
