@@ -90,6 +90,22 @@ def _write(path, x, y) -> None:
     np.savez(path, positions=x, estimates=y)
 
 
+def _appended(campaign_config, tmp_path, rng: np.random.Generator, n: int) -> None:
+    """A campaign at tmp_path / 'c' holding one appended file of n estimates at -0.1, 0.0 and 0.1 m."""
+    with _campaign(campaign_config, tmp_path) as c:
+        _write(tmp_path / "a.npz", *_rows(rng, [-0.1, 0.0, 0.1], n))
+        c.append_file(tmp_path / "a.npz")
+
+
+def _tamper(tmp_path, *statements: tuple[str, tuple]) -> None:
+    """Run SQL ``(statement, args)`` pairs on the store at tmp_path / 'c', as damage from outside gpff."""
+    db = sqlite3.connect(tmp_path / "c" / STORE_NAME)
+    for sql, args in statements:
+        db.execute(sql, args)
+    db.commit()
+    db.close()
+
+
 def test_statistics_follow_appends_repeats_and_withdrawals_bit_for_bit(campaign_config, tmp_path):
     rng = np.random.default_rng(3)
     sites = [-0.2, -0.0, 0.0, 0.05, 0.1, 0.2, 0.25]  # -0.0 and 0.0 are one position, as numpy.unique has them
@@ -276,15 +292,13 @@ def test_a_schema_3_store_is_read_as_is_and_upgraded_by_its_first_append(campaig
 
 def test_a_schema_4_store_is_read_as_is_and_made_exact_by_its_next_estimate(campaign_config, tmp_path):
     rng = np.random.default_rng(14)
-    with _campaign(campaign_config, tmp_path) as c:
-        _write(tmp_path / "a.npz", *_rows(rng, [-0.1, 0.0, 0.1], 30))
-        c.append_file(tmp_path / "a.npz")
-    db = sqlite3.connect(tmp_path / "c" / STORE_NAME)  # as gpff wrote it with schema 4: no exact sums
-    db.execute("ALTER TABLE position_statistics DROP COLUMN exact")
-    db.execute("UPDATE position_statistics SET sums = ? WHERE rowid = 1", (encode_array([0.1, 1e-5]),))
-    db.execute("UPDATE meta SET value = '4' WHERE key = 'schema_version'")
-    db.commit()
-    db.close()
+    _appended(campaign_config, tmp_path, rng, 30)
+    _tamper(  # as gpff wrote it with schema 4 (no exact sums), and one position's Σθ off
+        tmp_path,
+        ("ALTER TABLE position_statistics DROP COLUMN exact", ()),
+        ("UPDATE position_statistics SET sums = ? WHERE rowid = 1", (encode_array([0.1, 1e-5]),)),
+        ("UPDATE meta SET value = '4' WHERE key = 'schema_version'", ()),
+    )
     with Campaign.open(tmp_path / "c", readonly=True) as c:
         assert c.store.position_statistics() is not None
         problems = check_campaign(c).problems  # schema 4's sums are compared to rounding: this one is off
@@ -311,15 +325,14 @@ def test_a_schema_4_store_is_read_as_is_and_made_exact_by_its_next_estimate(camp
 def test_damaged_exact_sums_are_named_by_every_command(campaign_config, tmp_path, gpff, user_error, exact, problem):
     """A damaged exact-sums column is refused by name, never a traceback, and never read as other GP data."""
     rng = np.random.default_rng(15)
-    with _campaign(campaign_config, tmp_path) as c:
-        _write(tmp_path / "a.npz", *_rows(rng, [-0.1, 0.0, 0.1], 30))
-        c.append_file(tmp_path / "a.npz")
-    db = sqlite3.connect(tmp_path / "c" / STORE_NAME)
-    db.execute(
-        "UPDATE position_statistics SET exact = ? WHERE rowid = (SELECT MIN(rowid) FROM position_statistics)", (exact,)
+    _appended(campaign_config, tmp_path, rng, 30)
+    _tamper(
+        tmp_path,
+        (
+            "UPDATE position_statistics SET exact = ? WHERE rowid = (SELECT MIN(rowid) FROM position_statistics)",
+            (exact,),
+        ),
     )
-    db.commit()
-    db.close()
     _write(tmp_path / "b.npz", *_rows(rng, [0.0, 0.2], 6))
     rc, _, err = gpff("campaign", "append", "--no-refit", tmp_path / "c", tmp_path / "b.npz")
     user_error(rc, err, "damaged", "table position_statistics", problem)
@@ -329,32 +342,26 @@ def test_damaged_exact_sums_are_named_by_every_command(campaign_config, tmp_path
 
 
 def test_statistics_floats_that_are_not_those_of_the_exact_sums_are_refused(campaign_config, tmp_path):
-    rng = np.random.default_rng(16)
-    with _campaign(campaign_config, tmp_path) as c:
-        _write(tmp_path / "a.npz", *_rows(rng, [-0.1, 0.0, 0.1], 30))
-        c.append_file(tmp_path / "a.npz")
-    db = sqlite3.connect(tmp_path / "c" / STORE_NAME)
-    db.execute("UPDATE position_statistics SET sum_squares = ? WHERE rowid = 1", (encode_array([1e-4, 1e-10]),))
-    db.commit()
-    db.close()
+    _appended(campaign_config, tmp_path, np.random.default_rng(16), 30)
+    _tamper(
+        tmp_path, ("UPDATE position_statistics SET sum_squares = ? WHERE rowid = 1", (encode_array([1e-4, 1e-10]),))
+    )
     with Campaign.open(tmp_path / "c", readonly=True) as c:
         with pytest.raises(StoreError, match="not those of its exact sums"):
             c.store.position_statistics()
 
 
 def test_check_reports_damaged_statistics_and_row_keys(campaign_config, tmp_path):
-    rng = np.random.default_rng(9)
-    with _campaign(campaign_config, tmp_path) as c:
-        _write(tmp_path / "a.npz", *_rows(rng, [-0.1, 0.0, 0.1], 12))
-        c.append_file(tmp_path / "a.npz")
-    db = sqlite3.connect(tmp_path / "c" / STORE_NAME)
-    db.execute(
-        "UPDATE position_statistics SET count = count + 1 WHERE rowid = (SELECT MIN(rowid) FROM position_statistics)"
+    _appended(campaign_config, tmp_path, np.random.default_rng(9), 12)
+    _tamper(
+        tmp_path,
+        (
+            "UPDATE position_statistics SET count = count + 1 WHERE rowid = (SELECT MIN(rowid) FROM position_statistics)",
+            (),
+        ),
+        ("UPDATE estimates SET row_key = row_key + 1 WHERE id = 5", ()),
+        ("DELETE FROM position_statistics WHERE rowid = (SELECT MAX(rowid) FROM position_statistics)", ()),
     )
-    db.execute("UPDATE estimates SET row_key = row_key + 1 WHERE id = 5")
-    db.execute("DELETE FROM position_statistics WHERE rowid = (SELECT MAX(rowid) FROM position_statistics)")
-    db.commit()
-    db.close()
     with Campaign.open(tmp_path / "c", readonly=True) as c:
         problems = check_campaign(c).problems
     assert any("id 5: row_key" in p for p in problems), problems
